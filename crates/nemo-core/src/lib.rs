@@ -1,0 +1,13 @@
+//! nemo-core: the canonical NeMo-22 skeleton and its forward kinematics, BVH motion data and
+//! its retargeting onto NeMo-22, the headset signal HMD-NeMo consumes, and dataset
+//! preparation for training.
+
+pub mod bvh;
+//pub mod dataset;
+pub mod fk;
+pub mod headset;
+pub mod motion;
+pub mod retarget;
+pub mod rotation;
+pub mod skeleton;
+pub mod visibility;
