@@ -164,3 +164,116 @@ impl SignalEncoder {
         EncodedFrame { features, observed: [frame.left_hand.is_some(), frame.right_hand.is_some()], heading }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::{Motion, Pose};
+    use crate::skeleton::Skeleton;
+    use proptest::prelude::*;
+
+    /// A short wiggling motion from a seed: every joint turns a little each frame.
+    fn motion(seed: f32) -> Motion {
+        let skeleton = Skeleton::neutral();
+        let poses = (0..6)
+            .map(|f| {
+                let t = f as f32 / 60.0;
+                let mut p = Pose::rest(&skeleton);
+                for (j, q) in p.local_rotations.iter_mut().enumerate() {
+                    let a = seed + j as f32 * 0.37 + t * (1.0 + j as f32 * 0.1);
+                    *q = Quat::from_euler(glam::EulerRot::ZXY, 0.3 * a.sin(), 0.2 * (1.3 * a).cos(), 0.4 * (0.7 * a).sin());
+                }
+                p.root_m = Vec3::new(seed.sin(), 0.9, t);
+                p
+            })
+            .collect();
+        Motion { fps: 60.0, poses }
+    }
+
+    fn features(m: &Motion) -> Vec<[f32; FEATURE_COUNT]> {
+        let skeleton = Skeleton::neutral();
+        let mut enc = SignalEncoder::new(m.fps);
+        m.poses.iter().map(|p| enc.encode(&hmd_frame_from_body(&p.world(&skeleton))).features).collect()
+    }
+
+    proptest! {
+        #[test]
+        fn features_do_not_change_when_the_motion_is_moved_on_the_floor_or_turned(
+            seed in -3.0f32..3.0, yaw in -3.1f32..3.1, dx in -5.0f32..5.0, dz in -5.0f32..5.0,
+        ) {
+            // Moves stay within a stage (±5 m): further out, f32 positions themselves lose
+            // the precision that velocities × 60 fps expose.
+            let m = motion(seed);
+            let moved = Motion {
+                fps: m.fps,
+                poses: m.poses.iter().map(|p| {
+                    let mut q = *p;
+                    let turn = Quat::from_rotation_y(yaw);
+                    q.local_rotations[0] = turn * p.local_rotations[0];
+                    q.root_m = turn * p.root_m + Vec3::new(dx, 0.0, dz);
+                    q
+                }).collect(),
+            };
+            for (a, b) in features(&m).iter().zip(features(&moved).iter()) {
+                for (k, (x, y)) in a.iter().zip(b.iter()).enumerate() {
+                    prop_assert!((x - y).abs() < 2e-4, "feature {k}: {x} vs {y}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn features_do_change_when_the_motion_is_tilted() {
+        // The invariance is only about the floor: tilting the world must show.
+        let m = motion(0.5);
+        let mut tilted = m.clone();
+        for p in &mut tilted.poses {
+            p.local_rotations[0] = Quat::from_rotation_x(0.3) * p.local_rotations[0];
+        }
+        let (a, b) = (features(&m), features(&tilted));
+        assert!(a[3].iter().zip(b[3].iter()).any(|(x, y)| (x - y).abs() > 1e-2));
+    }
+
+    #[test]
+    fn hidden_hands_are_zero_and_velocities_restart_after_a_gap() {
+        let skeleton = Skeleton::neutral();
+        let m = motion(1.0);
+        let mut enc = SignalEncoder::new(60.0);
+        let frames: Vec<HmdFrame> = m.poses.iter().map(|p| hmd_frame_from_body(&p.world(&skeleton))).collect();
+        let first = enc.encode(&frames[0]);
+        // First frame: velocities are the identity / zero.
+        assert_eq!(&first.features[9..15], &IDENTITY_6D);
+        assert_eq!(&first.features[15..18], &[0.0; 3]);
+        let second = enc.encode(&frames[1]);
+        assert!(second.features[15..18].iter().any(|v| v.abs() > 1e-4), "head moves");
+        let hidden = enc.encode(&HmdFrame { left_hand: None, ..frames[2] });
+        assert_eq!(hidden.observed, [false, true]);
+        for slot in [input::LEFT_HAND, input::LEFT_HAND_IN_HEAD] {
+            assert!(hidden.features[slot * FEATURES_PER_INPUT..(slot + 1) * FEATURES_PER_INPUT].iter().all(|v| *v == 0.0));
+        }
+        let back = enc.encode(&frames[3]);
+        let left = &back.features[input::LEFT_HAND * FEATURES_PER_INPUT..][..FEATURES_PER_INPUT];
+        assert_eq!(&left[9..15], &IDENTITY_6D, "no velocity across a gap");
+        assert_eq!(&left[15..18], &[0.0; 3]);
+        let right = &back.features[input::RIGHT_HAND * FEATURES_PER_INPUT..][..FEATURES_PER_INPUT];
+        assert!(right[15..18].iter().any(|v| v.abs() > 1e-5), "the tracked hand keeps its velocity");
+    }
+
+    #[test]
+    fn headset_sits_at_the_eyes_and_head_position_is_above_the_heading_origin() {
+        let skeleton = Skeleton::neutral();
+        let frame = hmd_frame_from_body(&Pose::rest(&skeleton).world(&skeleton));
+        let head = skeleton.rest_positions_m()[joint::HEAD];
+        assert!(frame.head.position_m.abs_diff_eq(head + EYES_FROM_HEAD_JOINT_M, 1e-6));
+        let e = SignalEncoder::new(60.0).encode(&frame);
+        assert!((e.features[6] - 0.0).abs() < 1e-6 && (e.features[8] - 0.0).abs() < 1e-6, "head at the heading origin");
+        assert!((e.features[7] - frame.head.position_m.y).abs() < 1e-6);
+    }
+
+    #[test]
+    fn heading_survives_looking_straight_down() {
+        let down = Pose6 { rotation: Quat::from_rotation_y(0.7) * Quat::from_rotation_x(std::f32::consts::FRAC_PI_2), position_m: Vec3::ZERO };
+        let h = heading_frame(&down);
+        assert!(h.rotation.dot(Quat::from_rotation_y(0.7)).abs() > 1.0 - 1e-5, "{:?}", h.rotation);
+    }
+}

@@ -3,7 +3,7 @@
 //! preparation for training.
 
 pub mod bvh;
-//pub mod dataset;
+pub mod dataset;
 pub mod fk;
 pub mod headset;
 pub mod motion;

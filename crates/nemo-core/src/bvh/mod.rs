@@ -127,3 +127,6 @@ impl Bvh {
         out
     }
 }
+
+#[cfg(test)]
+mod tests;

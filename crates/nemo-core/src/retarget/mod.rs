@@ -76,8 +76,14 @@ impl Calibration {
                 }
                 Target::Incoming => bvh.joints[s].offset,
             };
+            // The head is a leaf whose bone (neck → head) leans forward in SMPL's rest pose;
+            // aligning that lean would pitch the gaze. Its frame is instead the rig's rest
+            // frame with the head upright: world up in a world-aligned rig, the head bone
+            // itself in Bandai Namco's.
+            let primary_source = if j == joint::HEAD && rig.rest == RestFrames::WorldAligned { Vec3::Y } else { primary_source };
             let primary_canonical = match CANONICAL_AIM[j] {
                 Some(c) => rest[c] - rest[j],
+                None if j == joint::HEAD => Vec3::Y,
                 None => skeleton.offsets_m[j],
             };
             let reference_canonical = canonical_reference_axis(j);
@@ -132,12 +138,60 @@ impl Calibration {
     }
 }
 
+/// A clip retargeted onto NeMo-22, at the source's frame rate.
+#[derive(Debug, Clone)]
+pub struct Retargeted {
+    pub motion: Motion,
+    pub calibration: Calibration,
+    /// Source frame of the motion's first frame (past any skipped reference frames).
+    pub first_source_frame: usize,
+    /// Vertical shift added to the root [m] so the clip's floor is the canonical floor.
+    pub floor_shift_m: f32,
+}
+
+impl Retargeted {
+    /// World position [canonical m] the retargeted joint `j` should track at motion frame
+    /// `frame`: the source joint, scaled and floor-shifted like the root.
+    pub fn source_position_m(&self, bvh: &Bvh, frame: usize, j: usize) -> Option<Vec3> {
+        let world = bvh.world(Some(frame + self.first_source_frame));
+        self.calibration.source_position_m(&world, j).map(|p| p + Vec3::Y * self.floor_shift_m)
+    }
+}
+
+/// Fraction of frames whose lowest joint may lie below the floor (jumps, noise): the floor
+/// is the 5th percentile of the per-frame lowest joint height.
+const FLOOR_PERCENTILE: f32 = 0.05;
+
 /// Retarget a whole clip onto `skeleton`, at the source's own frame rate.
-pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, origin: &str) -> Result<(Motion, Calibration), RetargetError> {
-    if bvh.frame_count() == 0 {
+///
+/// The clip's floor is moved onto the canonical floor: the root is shifted vertically so the
+/// 5th percentile of the lowest joint's height equals the rest pose's (the toes, 2 cm).
+/// Sources disagree on where their floor is (one CMU walk has its hips 10 cm *below* zero).
+pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, origin: &str) -> Result<Retargeted, RetargetError> {
+    let calibration = Calibration::new(bvh, skeleton, origin)?;
+    let skip = if calibration.rig.leading_reference_frame { (0..bvh.frame_count()).take_while(|&f| is_reference_frame(bvh, f)).count() } else { 0 };
+    if bvh.frame_count() <= skip {
         return Err(RetargetError::Empty { origin: origin.to_string() });
     }
-    let calibration = Calibration::new(bvh, skeleton, origin)?;
-    let poses = (0..bvh.frame_count()).map(|f| calibration.pose(bvh, f, skeleton)).collect();
-    Ok((Motion { fps: bvh.fps(), poses }, calibration))
+    let mut poses: Vec<Pose> = (skip..bvh.frame_count()).map(|f| calibration.pose(bvh, f, skeleton)).collect();
+    let mut lowest: Vec<f32> =
+        poses.iter().map(|p| p.world(skeleton).iter().map(|j| j.position_m.y).fold(f32::INFINITY, f32::min)).collect();
+    lowest.sort_by(f32::total_cmp);
+    let floor = lowest[((lowest.len() - 1) as f32 * FLOOR_PERCENTILE).round() as usize];
+    let rest_lowest = skeleton.rest_positions_m().iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    let floor_shift_m = rest_lowest - floor;
+    for p in &mut poses {
+        p.root_m.y += floor_shift_m;
+    }
+    Ok(Retargeted { motion: Motion { fps: bvh.fps(), poses }, calibration, first_source_frame: skip, floor_shift_m })
+}
+
+/// Frame `frame` is a reference pose: the root's rotation channels are all exactly zero.
+fn is_reference_frame(bvh: &Bvh, frame: usize) -> bool {
+    let root = &bvh.joints[0];
+    root.channels
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| matches!(c, crate::bvh::Channel::Xrotation | crate::bvh::Channel::Yrotation | crate::bvh::Channel::Zrotation))
+        .all(|(k, _)| bvh.values[frame * bvh.channel_count + root.first_channel + k] == 0.0)
 }

@@ -38,9 +38,10 @@ pub struct Rig {
     pub joints: [Option<&'static str>; JOINT_COUNT],
     /// Where each canonical joint's bone points in the source.
     pub aim: [Target; JOINT_COUNT],
-    /// Source joint whose world position is the canonical head, wrists and pelvis for the
-    /// retargeting-error report: the same as `joints`.
     pub rest: RestFrames,
+    /// The files start with reference frames that are not motion (CMU's Daz-friendly
+    /// conversion prepends one or two, root rotation exactly zero): skip them when present.
+    pub leading_reference_frame: bool,
 }
 
 /// Canonical "aim" children: the bone of joint j points from j toward this canonical joint
@@ -132,6 +133,7 @@ pub const CMU: Rig = Rig {
         Incoming,
     ],
     rest: RestFrames::WorldAligned,
+    leading_reference_frame: true,
 };
 
 /// Bandai Namco Research Motion's 22-entry rig; its zero pose lies along +X.
@@ -186,6 +188,7 @@ pub const BANDAI_NAMCO: Rig = Rig {
         Incoming,
     ],
     rest: RestFrames::LocalAxes(&BANDAI_REFERENCE_AXES),
+    leading_reference_frame: false,
 };
 
 /// Bandai Namco: each canonical joint's reference axis (`canonical_reference_axis`) as seen

@@ -1,0 +1,48 @@
+//! `nemo`: prepare data, render skeletons, inspect retargeting.
+
+mod prepare;
+mod render;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "nemo", version, about = "HMD-NeMo: full-body avatar motion from a headset's head and hand poses")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Retarget every clip of a split onto NeMo-22 and write the training tensors.
+    Prepare(prepare::Args),
+    /// Draw one frame of a BVH clip, retargeted, as a stick figure from three views.
+    RenderSkeleton {
+        /// The BVH clip.
+        clip: PathBuf,
+        /// Frame at 60 Hz after retargeting (default 0).
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Prepare(args) => prepare::run(&args),
+        Command::RenderSkeleton { clip, frame, out } => render::run(&clip, frame, &out),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

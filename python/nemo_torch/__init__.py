@@ -1,0 +1,1 @@
+"""HMD-NeMo in PyTorch: the reference model nemo's Rust inference reproduces."""

@@ -1,0 +1,195 @@
+"""Train HMD-NeMo or the AvatarPoser baseline on a prepared split.
+
+    python -m nemo_torch.train --prepared train.safetensors --model nemo --out runs/nemo --steps 1600
+
+Resumable: the run folder keeps `checkpoint.pt` (model, optimiser, step, sampler state) and
+a re-run with the same --out continues from it. Writes `log.csv`, `curves.png`, `best.pt`
+(the state_dict with the lowest validation loss) and `last.pt`.
+"""
+
+import argparse
+import csv
+import math
+import os
+import time
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from .avatarposer import WINDOW, AvatarPoser, avatarposer_input
+from .data import WindowSampler, load_prepared, validation_clips
+from .geometry import ForwardKinematics
+from .losses import avatarposer_loss, nemo_loss
+from .model import HmdNemo
+
+LOG_FIELDS = ["step", "elapsed_s", "lr", "loss", "rot", "root", "pos", "vel", "forecast", "val_loss"]
+
+
+def build(model: str) -> torch.nn.Module:
+    return {"nemo": HmdNemo, "avatarposer": AvatarPoser}[model]()
+
+
+def to_device(batch: dict, device: str) -> dict:
+    return {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
+
+
+def step_loss(name, model, batch, fk, fps, bf16, device):
+    with torch.autocast(device_type=device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
+        if name == "nemo":
+            n_ht = batch["n_ht"]
+            parts_out = []
+            # HT windows need the recurrent path; MC windows take the batched one.
+            for sl in (slice(0, n_ht), slice(n_ht, None)):
+                sub = {k: (v[sl] if torch.is_tensor(v) else v) for k, v in batch.items()}
+                if sub["features"].shape[0] == 0:
+                    continue
+                out = model(sub["features"], sub["observed"])
+                parts_out.append((nemo_loss(out, sub, fk, fps), sub["features"].shape[0]))
+            total_n = sum(n for _, n in parts_out)
+            loss = sum(l * n for (l, _), n in parts_out) / total_n
+            parts = {k: sum(p[k].detach() * n for (_, p), n in parts_out) / total_n for k in parts_out[0][0][1]}
+            return loss, parts
+        x = avatarposer_input(batch["features"], fps)
+        rot6d = model(x)
+        return avatarposer_loss(rot6d, batch, fk)
+
+
+def lr_at(step: int, steps: int, lr: float) -> float:
+    """Linear warm-up over 50 steps, then cosine decay to lr/100."""
+    if step < 50:
+        return lr * (step + 1) / 50
+    t = min(1.0, (step - 50) / max(1, steps - 50))
+    return lr * (0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * t)))
+
+
+def plot(log_path: str, png_path: str, title: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(log_path)))
+    if not rows:
+        return
+    steps = [int(r["step"]) for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    axes[0].plot(steps, [float(r["loss"]) for r in rows], label="train", alpha=0.6)
+    val = [(int(r["step"]), float(r["val_loss"])) for r in rows if r["val_loss"]]
+    if val:
+        axes[0].plot(*zip(*val), "o-", label="validation")
+    axes[0].set_yscale("log")
+    axes[0].set_xlabel("step (batch 256 x 40 frames)")
+    axes[0].set_ylabel("loss")
+    axes[0].legend()
+    axes[0].set_title(title)
+    for k in ["rot", "root", "pos", "vel", "forecast"]:
+        vals = [float(r[k]) for r in rows if r[k]]
+        if vals and any(vals):
+            axes[1].plot(steps[: len(vals)], vals, label=k, alpha=0.7)
+    axes[1].set_yscale("log")
+    axes[1].set_xlabel("step")
+    axes[1].set_title("loss terms (train)")
+    axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=90)
+    plt.close(fig)
+
+
+@torch.no_grad()
+def validate(name, model, val_batches, fk, fps, bf16, device) -> float:
+    model.eval()
+    total = 0.0
+    for b in val_batches:
+        loss, _ = step_loss(name, model, to_device(b, device), fk, fps, bf16, device)
+        total += float(loss)
+    model.train()
+    return total / len(val_batches)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--prepared", required=True, help="prepared train split (nemo prepare)")
+    ap.add_argument("--model", choices=["nemo", "avatarposer"], default="nemo")
+    ap.add_argument("--out", required=True, help="run folder (resumed if it holds a checkpoint)")
+    ap.add_argument("--steps", type=int, default=1600)
+    ap.add_argument("--batch", type=int, default=256)
+    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--ht-fraction", type=float, default=0.5)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--bf16", choices=["auto", "on", "off"], default="auto", help="bf16 autocast (auto: on)")
+    ap.add_argument("--val-every", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    bf16 = args.bf16 != "off"
+    os.makedirs(args.out, exist_ok=True)
+    data = load_prepared(args.prepared)
+    train_clips, val_clips = validation_clips(data)
+    sampler = WindowSampler(data, train_clips, seed=args.seed)
+    val_sampler = WindowSampler(data, val_clips, seed=12345)
+    val_batches = [val_sampler.batch(args.batch, args.ht_fraction) for _ in range(2)]
+    fk = ForwardKinematics(data.offsets_m, data.parents).to(args.device)
+    model = build(args.model).to(args.device)
+    opt = torch.optim.Adam(model.parameters(), lr=args.lr)
+
+    ckpt_path = os.path.join(args.out, "checkpoint.pt")
+    log_path = os.path.join(args.out, "log.csv")
+    step, elapsed, best = 0, 0.0, float("inf")
+    if os.path.exists(ckpt_path):
+        ck = torch.load(ckpt_path, weights_only=False)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        step, elapsed, best = ck["step"], ck["elapsed_s"], ck["best_val"]
+        sampler.rng.bit_generator.state = ck["sampler_rng"]
+        torch.set_rng_state(ck["torch_rng"])
+        print(f"resumed {args.out} at step {step}")
+    else:
+        with open(log_path, "w", newline="") as f:
+            csv.writer(f).writerow(LOG_FIELDS)
+    n_params = sum(p.numel() for p in model.parameters())
+    print(f"{args.model}: {n_params} parameters; {len(train_clips)} train clips, {len(val_clips)} validation clips; bf16={bf16}")
+
+    bar = tqdm(total=args.steps, initial=step, desc=args.model, dynamic_ncols=True)
+    model.train()
+    while step < args.steps:
+        t0 = time.time()
+        lr = lr_at(step, args.steps, args.lr)
+        for g in opt.param_groups:
+            g["lr"] = lr
+        batch = to_device(sampler.batch(args.batch, args.ht_fraction), args.device)
+        loss, parts = step_loss(args.model, model, batch, fk, data.fps, bf16, args.device)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        step += 1
+        elapsed += time.time() - t0
+        val_loss = ""
+        if step % args.val_every == 0 or step == args.steps:
+            val_loss = validate(args.model, model, val_batches, fk, data.fps, bf16, args.device)
+            if val_loss < best:
+                best = val_loss
+                torch.save(model.state_dict(), os.path.join(args.out, "best.pt"))
+            torch.save(model.state_dict(), os.path.join(args.out, "last.pt"))
+            tmp = ckpt_path + ".tmp"
+            torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step, "elapsed_s": elapsed, "best_val": best,
+                        "sampler_rng": sampler.rng.bit_generator.state, "torch_rng": torch.get_rng_state(), "args": vars(args)}, tmp)
+            os.replace(tmp, ckpt_path)
+        with open(log_path, "a", newline="") as f:
+            csv.writer(f).writerow([step, f"{elapsed:.1f}", f"{lr:.2e}", f"{float(loss):.5f}"]
+                                   + [f"{float(parts[k]):.5f}" if k in parts else "" for k in ["rot", "root", "pos", "vel", "forecast"]]
+                                   + [f"{val_loss:.5f}" if val_loss != "" else ""])
+        if val_loss != "":
+            plot(log_path, os.path.join(args.out, "curves.png"), f"{args.model} training")
+        bar.set_postfix(loss=f"{float(loss):.4f}", val=f"{best:.4f}", s_per_step=f"{time.time() - t0:.2f}")
+        bar.update(1)
+    bar.close()
+    print(f"done: {step} steps, {elapsed / 60:.1f} min, best validation loss {best:.5f}")
+
+
+if __name__ == "__main__":
+    main()
