@@ -19,6 +19,7 @@ class Prepared:
     tensors: dict
     clips: list
     fps: float
+    meta: dict
 
     @property
     def clip_offsets(self) -> np.ndarray:
@@ -43,7 +44,7 @@ def load_prepared(path: str) -> Prepared:
         raise ValueError(f"{path}: not a nemo prepared file (format {meta.get('format')!r})")
     if meta.get("version") != FORMAT_VERSION:
         raise ValueError(f"{path}: prepared format version {meta.get('version')}, this code reads {FORMAT_VERSION}: run `nemo prepare` again")
-    return Prepared(tensors=load_file(path), clips=json.loads(meta["clips"]), fps=float(meta["fps"]))
+    return Prepared(tensors=load_file(path), clips=json.loads(meta["clips"]), fps=float(meta["fps"]), meta=meta)
 
 
 class WindowSampler:

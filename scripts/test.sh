@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Every test, Rust and Python, on a fresh machine or a warm one (README.md names this command).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+echo "== cargo test =="
+cargo test --workspace --release
+echo "== pytest =="
+.venv/bin/python -m pytest -q python/tests
