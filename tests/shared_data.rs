@@ -159,3 +159,34 @@ fn prepared_clips_have_consistent_shapes_and_visibility() {
         assert!(c.retarget_error_m.iter().all(|e| *e < 0.4), "{:?}", c.retarget_error_m);
     }
 }
+
+#[test]
+fn bvh_to_log_and_back_keeps_every_frame_and_pose() {
+    use nemo_core::log::{log_from_motion, parse_log, log_to_string, resample};
+    use nemo_core::visibility::Scenario;
+    let (_, r) = load("cmu/walk-run-jump/07_12.bvh");
+    let skeleton = Skeleton::neutral();
+    let motion = r.motion.resampled(60.0);
+    let log = log_from_motion(&motion, &skeleton, &Frustum::default(), Scenario::Ht, "07_12");
+    let back = parse_log(&log_to_string(&log), "07_12.nemolog").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(back.frames.len(), motion.len());
+    let close = |a: glam::Quat, b: glam::Quat| a.dot(b).abs() > 1.0 - 1e-6;
+    for (a, b) in log.frames.iter().zip(&back.frames) {
+        assert!((a.time_s - b.time_s).abs() < 1e-9);
+        assert!(close(a.hmd.head.rotation, b.hmd.head.rotation));
+        assert!(a.hmd.head.position_m.abs_diff_eq(b.hmd.head.position_m, 1e-6));
+        for (ha, hb) in [(a.hmd.left_hand, b.hmd.left_hand), (a.hmd.right_hand, b.hmd.right_hand)] {
+            assert_eq!(ha.is_some(), hb.is_some());
+            if let (Some(ha), Some(hb)) = (ha, hb) {
+                assert!(close(ha.rotation, hb.rotation) && ha.position_m.abs_diff_eq(hb.position_m, 1e-6));
+            }
+        }
+        let (ga, gb) = (a.ground_truth.unwrap_or(motion.poses[0]), b.ground_truth.unwrap_or(motion.poses[0]));
+        assert!(ga.root_m.abs_diff_eq(gb.root_m, 1e-6));
+        assert!(ga.local_rotations.iter().zip(&gb.local_rotations).all(|(x, y)| close(*x, *y)));
+    }
+    // Already at 60 Hz: resampling changes nothing.
+    let same = resample(&back, 60.0);
+    assert_eq!(same.frames.len(), back.frames.len());
+    assert!(same.frames.iter().zip(&back.frames).all(|(x, y)| x.hmd.head.position_m.abs_diff_eq(y.hmd.head.position_m, 1e-6)));
+}

@@ -1,5 +1,6 @@
-//! `nemo`: prepare data, render skeletons, inspect retargeting.
+//! `nemo`: prepare data, make and inspect tracking logs, render skeletons.
 
+mod log;
 mod prepare;
 mod render;
 
@@ -19,6 +20,9 @@ struct Cli {
 enum Command {
     /// Retarget every clip of a split onto NeMo-22 and write the training tensors.
     Prepare(prepare::Args),
+    /// Tracking logs (.nemolog): make one from mocap, describe one.
+    #[command(subcommand)]
+    Log(log::LogCommand),
     /// Draw one frame of a BVH clip, retargeted, as a stick figure from three views.
     RenderSkeleton {
         /// The BVH clip.
@@ -37,6 +41,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Prepare(args) => prepare::run(&args),
         Command::RenderSkeleton { clip, frame, out } => render::run(&clip, frame, &out),
+        Command::Log(command) => log::run(&command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

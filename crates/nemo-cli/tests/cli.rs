@@ -68,3 +68,112 @@ fn prepare_names_the_file_and_line_of_a_broken_clip() {
     assert!(stderr.contains("bad.bvh:4:") && stderr.contains("OFFSET of joint 'hip' z"), "{stderr}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+fn write_log_with(name: &str, text: &str) -> PathBuf {
+    let path = temp(name);
+    std::fs::write(&path, text).unwrap_or_else(|e| panic!("{e}"));
+    path
+}
+
+/// A valid three-frame log from a real clip, as text lines.
+fn real_log_lines(case: &str) -> Vec<String> {
+    let out = temp(&format!("{case}-source.nemolog"));
+    let clip = data_dir().join("cmu/walk-run-jump/07_01.bvh");
+    let made = nemo().args(["log", "from-bvh"]).arg(&clip).args(["--scenario", "mc", "--duration-s", "0.05", "--out"]).arg(&out).output().unwrap_or_else(|e| panic!("{e}"));
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::fs::remove_file(out);
+    text.lines().map(str::to_string).collect()
+}
+
+/// `nemo log info` on a log whose line `n` (1-based) is replaced: fails, naming file and line.
+fn info_fails(case: &str, n: usize, edit: impl Fn(&str) -> String, expect: &str) {
+    let lines = real_log_lines(case);
+    let text: String = lines.iter().enumerate().map(|(i, l)| if i + 1 == n { edit(l) } else { l.clone() } + "\n").collect();
+    let path = write_log_with(&format!("{case}.nemolog"), &text);
+    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{case}: accepted");
+    assert!(stderr.contains(&format!("{}:{n}:", path.display())), "{case}: {stderr}");
+    assert!(stderr.contains(expect), "{case}: {stderr}");
+    let _ = std::fs::remove_file(path);
+}
+
+#[test]
+fn log_info_describes_the_demo_log() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../demo/walk-ht.nemolog");
+    let out = nemo().args(["log", "info"]).arg(&demo).output().unwrap_or_else(|e| panic!("{e}"));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for want in ["frames: 1224", "duration: 20.383 s", "rate: 60.000 Hz", "ground truth: yes", "scenario: ht"] {
+        assert!(text.contains(want), "missing '{want}' in:\n{text}");
+    }
+}
+
+#[test]
+fn log_info_rejects_malformed_json() {
+    info_fails("malformed", 3, |l| l[..l.len() / 3].to_string(), "EOF");
+}
+
+#[test]
+fn log_info_rejects_nan() {
+    info_fails("nan", 2, |l| l.replacen("\"t\":0.0", "\"t\":NaN", 1), "NaN");
+}
+
+#[test]
+fn log_info_rejects_an_infinite_number() {
+    info_fails("inf", 2, |l| l.replacen("\"t\":0.0", "\"t\":1e999", 1), "out of range");
+}
+
+#[test]
+fn log_info_rejects_a_zero_quaternion() {
+    info_fails("zero-q", 3, |l| {
+        let i = l.find("\"q\":[").map_or(0, |i| i + 5);
+        let j = i + l[i..].find(']').unwrap_or(0);
+        format!("{}0,0,0,0{}", &l[..i], &l[j..])
+    }, "head.q: not a unit quaternion");
+}
+
+#[test]
+fn log_info_rejects_a_non_unit_quaternion() {
+    info_fails("scaled-q", 3, |l| {
+        let i = l.find("\"q\":[").map_or(0, |i| i + 5);
+        let j = i + l[i..].find(']').unwrap_or(0);
+        format!("{}0,0,0,2{}", &l[..i], &l[j..])
+    }, "not a unit quaternion (norm 2");
+}
+
+#[test]
+fn log_info_rejects_time_going_backwards() {
+    info_fails("backwards", 4, |l| {
+        let i = l.find("\"t\":").map_or(0, |i| i + 4);
+        let j = i + l[i..].find(',').unwrap_or(0);
+        format!("{}0.001{}", &l[..i], &l[j..])
+    }, "t: time goes backwards");
+}
+
+#[test]
+fn log_info_rejects_a_missing_field() {
+    info_fails("missing", 2, |l| l.replacen("\"head\":", "\"hed\":", 1), "unknown field `hed`");
+}
+
+#[test]
+fn log_info_rejects_an_empty_file() {
+    let path = write_log_with("empty.nemolog", "");
+    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(&format!("{}:1: empty file", path.display())), "{stderr}");
+}
+
+#[test]
+fn log_info_rejects_a_truncated_last_line() {
+    let lines = real_log_lines("truncated");
+    let mut text: String = lines.iter().map(|l| l.clone() + "\n").collect();
+    text.truncate(text.len() - 25);
+    let path = write_log_with("truncated.nemolog", &text);
+    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(&format!("{}:{}: truncated last line", path.display(), lines.len())), "{stderr}");
+}

@@ -6,6 +6,7 @@ pub mod bvh;
 pub mod dataset;
 pub mod fk;
 pub mod headset;
+pub mod log;
 pub mod motion;
 pub mod retarget;
 pub mod rotation;

@@ -63,6 +63,32 @@ impl Motion {
     }
 }
 
+/// Clips played one after another as one motion (all at `parts[0].fps`): each clip is turned
+/// about +Y and moved on the floor so that its first frame's pelvis stands where, and faces
+/// where, the previous clip's last frame left it. Poses themselves are not blended: a join
+/// is a cut, as between two takes.
+pub fn chained(parts: &[Motion]) -> Motion {
+    let fps = parts.first().map_or(60.0, |m| m.fps);
+    let mut poses: Vec<Pose> = Vec::with_capacity(parts.iter().map(Motion::len).sum());
+    for part in parts {
+        let (Some(first), Some(last)) = (part.poses.first(), poses.last()) else {
+            poses.extend_from_slice(&part.poses);
+            continue;
+        };
+        let yaw = |p: &Pose| crate::rotation::heading_yaw_rad(p.local_rotations[0]).unwrap_or(0.0);
+        let turn = Quat::from_rotation_y(yaw(last) - yaw(first));
+        let floor = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
+        let shift = floor(last.root_m) - floor(turn * first.root_m);
+        poses.extend(part.poses.iter().map(|p| {
+            let mut q = *p;
+            q.local_rotations[0] = (turn * p.local_rotations[0]).normalize();
+            q.root_m = turn * p.root_m + shift;
+            q
+        }));
+    }
+    Motion { fps, poses }
+}
+
 /// Pose between `a` and `b` at fraction `t`: slerp on the shorter arc, lerp of the root.
 pub fn interpolate(a: &Pose, b: &Pose, t: f32) -> Pose {
     let mut local_rotations = a.local_rotations;
@@ -87,6 +113,19 @@ mod tests {
             })
             .collect();
         Motion { fps, poses }
+    }
+
+    #[test]
+    fn chained_clips_continue_where_the_last_one_ended() {
+        let a = ramp(60.0, 61);
+        let b = ramp(60.0, 31);
+        let c = chained(&[a.clone(), b]);
+        assert_eq!(c.len(), 92);
+        let (end, start) = (c.poses[60], c.poses[61]);
+        assert!((end.root_m - start.root_m).length() < 1e-5, "{} vs {}", end.root_m, start.root_m);
+        let heading = |p: &Pose| crate::rotation::heading_yaw_rad(p.local_rotations[0]).unwrap_or(f32::NAN);
+        assert!((heading(&end) - heading(&start)).abs() < 1e-5);
+        assert_eq!(c.poses[..61], a.poses[..]);
     }
 
     #[test]
