@@ -30,11 +30,17 @@ pub fn run(clip: &Path, frame: usize, out: &Path) -> Result<()> {
     let source_world = bvh.world(Some(source_frame));
     let scale = retargeted.calibration.scale;
     let lift = Vec3::Y * retargeted.floor_shift_m;
+    // A root the rig does not map (Bandai Namco's joint_Root, left at the stage origin) is no
+    // bone of the body: its link to the hips is not drawn.
+    let root_mapped = retargeted.calibration.rig.joints.contains(&Some(bvh.joints[0].name.as_str()));
     let source: Vec<(Vec3, Option<Vec3>)> = bvh
         .joints
         .iter()
         .zip(&source_world)
-        .map(|(j, w)| (w.position * scale + lift, j.parent.map(|p| source_world[p].position * scale + lift)))
+        .map(|(j, w)| {
+            let parent = j.parent.filter(|&p| p != 0 || root_mapped);
+            (w.position * scale + lift, parent.map(|p| source_world[p].position * scale + lift))
+        })
         .collect();
     let image = draw(&canonical, &source).context("cannot allocate the image")?;
     image.save_png(out).with_context(|| format!("cannot write {}", out.display()))?;
@@ -111,7 +117,7 @@ fn draw(canonical: &[Vec3], source: &[(Vec3, Option<Vec3>)]) -> Option<Pixmap> {
                 line(&mut pixmap, project(canonical[p]), project(canonical[j]), side_color(j), 5.0, dx);
             }
         }
-        // Head marker: a short stroke along the face direction is implied by the nose point.
+        // The head joint, as a dot.
         let head = canonical[nemo_core::skeleton::joint::HEAD];
         line(&mut pixmap, project(head), project(head), Color::BLACK, 12.0, dx);
     }
