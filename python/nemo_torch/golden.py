@@ -5,7 +5,8 @@
 Writes `tests/golden/nemo_ht_stream.safetensors`: the inputs of one HT stream (a CMU train
 clip's features, both hands dropping out and coming back), and per frame every intermediate
 (embedding, GRU input after mask-token substitution, hidden states, each encoder layer's
-output, TAMT tokens and forecasts) and the final outputs, from `Session.step` in float32.
+output, TAMT tokens and forecasts) and the final outputs, in float32, for its first 120
+frames; `nemo_ht_long.safetensors`: the same stream's 1,200 frames, inputs and final outputs.
 And `tests/golden/layers.safetensors`: PyTorch's own `nn.Linear`, `nn.GRUCell`,
 `nn.MultiheadAttention`, `nn.TransformerEncoderLayer` and `nn.LayerNorm` on random inputs,
 weights included, for layer-by-layer tests. Both carry `format_version` in their metadata;
@@ -23,7 +24,8 @@ from .inference import load_weights
 from .model import HmdNemo, substitute_hidden
 
 FORMAT_VERSION = "1"
-STREAM_FRAMES = 240
+STREAM_FRAMES = 120  # every intermediate, per frame
+LONG_FRAMES = 1200  # inputs and final outputs only: the whole-log test
 
 
 def stream_inputs(prepared: str, frames: int):
@@ -43,7 +45,9 @@ def stream_inputs(prepared: str, frames: int):
     observed[30:75, 0] = False
     observed[50:120, 1] = False
     observed[160:163, 0] = False
-    observed[200:, 1] = False
+    observed[200:400, 1] = False
+    observed[500:900:7, 0] = False  # flickering at the edge of the view
+    observed[1000:, :] = False  # both hands gone
     hidden = ~observed
     feats[:, [1, 3]] *= (~hidden[:, 0]).float()[:, None, None]
     feats[:, [2, 4]] *= (~hidden[:, 1]).float()[:, None, None]
@@ -103,7 +107,7 @@ def layer_fixtures(seed: int = 7) -> dict:
     x = torch.linspace(-30, 30, 601)
     t.update({"act.input": x, "act.tanh": torch.tanh(x), "act.sigmoid": torch.sigmoid(x), "act.exp": torch.exp(x.clamp(max=20)),
               "act.leaky_relu": torch.nn.functional.leaky_relu(x, 0.01)})
-    return {k: v.detach().contiguous().float() for k, v in t.items()}
+    return {k: v.detach().clone().contiguous().float() for k, v in t.items()}
 
 
 def main(argv=None):
@@ -116,15 +120,19 @@ def main(argv=None):
     name, model = load_weights(args.weights)
     if name != "nemo":
         raise SystemExit(f"{args.weights}: golden fixtures are for HMD-NeMo weights")
-    clip, feats, observed = stream_inputs(args.prepared, STREAM_FRAMES)
-    tensors = {"input.features": feats, "input.observed": observed.to(torch.uint8)}
-    tensors.update({f"output.{k}": v for k, v in run_stream(model, feats, observed).items()})
+    clip, feats, observed = stream_inputs(args.prepared, LONG_FRAMES)
+    full = run_stream(model, feats, observed)
+    tensors = {"input.features": feats[:STREAM_FRAMES].clone(), "input.observed": observed[:STREAM_FRAMES].to(torch.uint8)}
+    tensors.update({f"output.{k}": v[:STREAM_FRAMES].clone() for k, v in full.items()})
+    long = {"input.features": feats, "input.observed": observed.to(torch.uint8)}
+    long.update({f"output.{k}": full[k] for k in ["rot6d", "root_m", "forecast"]})
     os.makedirs(args.out, exist_ok=True)
     meta = {"format_version": FORMAT_VERSION, "weights": os.path.basename(args.weights), "clip": clip,
             "regenerate": "python -m nemo_torch.golden --weights weights/nemo.pt --prepared .cache/train.safetensors"}
     save_file(tensors, os.path.join(args.out, "nemo_ht_stream.safetensors"), metadata=meta)
+    save_file(long, os.path.join(args.out, "nemo_ht_long.safetensors"), metadata=meta)
     save_file(layer_fixtures(), os.path.join(args.out, "layers.safetensors"), metadata=meta)
-    print(f"wrote {args.out}/nemo_ht_stream.safetensors ({len(feats)} frames of {clip}) and {args.out}/layers.safetensors")
+    print(f"wrote {args.out}/: nemo_ht_stream ({STREAM_FRAMES} frames, every intermediate), nemo_ht_long ({len(feats)} frames) of {clip}; layers")
 
 
 if __name__ == "__main__":

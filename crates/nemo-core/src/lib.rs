@@ -3,12 +3,16 @@
 //! preparation for training.
 
 pub mod bvh;
+pub mod checkpoint;
 pub mod dataset;
 pub mod fk;
 pub mod headset;
 pub mod log;
+pub mod model;
 pub mod motion;
+pub mod nn;
 pub mod retarget;
 pub mod rotation;
 pub mod skeleton;
+pub mod tensor;
 pub mod visibility;

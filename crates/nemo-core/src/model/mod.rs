@@ -1,0 +1,19 @@
+//! HMD-NeMo in Rust: the network (`network.rs`), loaded from the PyTorch checkpoint, and the
+//! streaming session engines call once per frame (`session.rs`).
+
+mod network;
+mod session;
+
+pub use network::{HmdNemo, LoadError, NetworkOutput, Trace};
+pub use session::{BodyPose, Session};
+
+/// Architecture constants (the Python model's `model.py`).
+pub const INPUTS: usize = 5;
+pub const FEATURES: usize = 18;
+pub const EMBED: usize = 128;
+pub const HIDDEN: usize = 256;
+pub const HEADS: usize = 4;
+pub const FEED_FORWARD: usize = 512;
+pub const ENCODER_LAYERS: usize = 4;
+pub const OUTPUT: usize = 22 * 6 + 3;
+pub const FORECAST: usize = 9;

@@ -1,0 +1,74 @@
+//! `nn.MultiheadAttention(d, heads)` as self-attention over a few tokens, with PyTorch's fused
+//! input projection: `in_proj_weight` [3·d, d] holds W_q, W_k, W_v stacked (in that order),
+//! `in_proj_bias` [3·d], then `out_proj` (an `nn.Linear`). No masks, no dropout.
+
+use super::{Linear, Scope};
+use crate::tensor::kernels::{Path, dot_on};
+use crate::tensor::math::exp;
+
+#[derive(Debug, Clone)]
+pub struct MultiheadAttention {
+    in_proj: Linear,
+    out_proj: Linear,
+    heads: usize,
+    d: usize,
+}
+
+/// Buffers for `tokens` tokens of width d.
+#[derive(Debug, Clone)]
+pub struct AttentionScratch {
+    qkv: Vec<f32>,
+    mixed: Vec<f32>,
+    scores: Vec<f32>,
+}
+
+impl AttentionScratch {
+    pub fn new(tokens: usize, d: usize) -> Self {
+        Self { qkv: vec![0.0; tokens * 3 * d], mixed: vec![0.0; tokens * d], scores: vec![0.0; tokens] }
+    }
+}
+
+impl MultiheadAttention {
+    pub fn load(scope: &Scope, d: usize, heads: usize) -> Self {
+        let in_proj = Linear::from_parts(scope.get("in_proj_weight", &[3 * d, d]), scope.get("in_proj_bias", &[3 * d]));
+        Self { in_proj, out_proj: Linear::load(&scope.pp("out_proj"), d, d), heads, d }
+    }
+
+    /// x [tokens, d] → y [tokens, d].
+    pub fn forward(&self, path: Path, x: &[f32], tokens: usize, y: &mut [f32], s: &mut AttentionScratch) {
+        let (d, hd) = (self.d, self.d / self.heads);
+        let scale = 1.0 / (hd as f32).sqrt();
+        self.in_proj.forward_tokens(path, x, tokens, &mut s.qkv);
+        let qkv = &s.qkv;
+        let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
+        for h in 0..self.heads {
+            for i in 0..tokens {
+                // Softmax over the keys, max-subtracted.
+                let mut max = f32::NEG_INFINITY;
+                for j in 0..tokens {
+                    let v = dot_on(path, at(i, 0, h), at(j, 1, h)) * scale;
+                    s.scores[j] = v;
+                    max = max.max(v);
+                }
+                let mut sum = 0.0;
+                for v in &mut s.scores[..tokens] {
+                    *v = exp(*v - max);
+                    sum += *v;
+                }
+                let out = &mut s.mixed[i * d + h * hd..][..hd];
+                out.fill(0.0);
+                for j in 0..tokens {
+                    let p = s.scores[j] / sum;
+                    for (o, v) in out.iter_mut().zip(at(j, 2, h)) {
+                        *o += p * v;
+                    }
+                }
+            }
+        }
+        self.out_proj.forward_tokens(path, &s.mixed, tokens, y);
+    }
+
+    pub fn weight_bytes(&self) -> usize {
+        self.in_proj.weight_bytes() + self.out_proj.weight_bytes()
+    }
+}

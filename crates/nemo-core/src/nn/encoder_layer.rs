@@ -1,0 +1,62 @@
+//! `nn.TransformerEncoderLayer(d, heads, ff, activation=relu, norm_first=False)` in eval mode
+//! (dropout is the identity): `x = norm1(x + self_attn(x)); x = norm2(x + linear2(relu(linear1(x))))`.
+//! Tensor names as PyTorch's: `self_attn.*`, `linear1`, `linear2`, `norm1`, `norm2`.
+
+use super::{AttentionScratch, LayerNorm, Linear, MultiheadAttention, Scope, relu_in_place};
+use crate::tensor::kernels::Path;
+
+#[derive(Debug, Clone)]
+pub struct EncoderLayer {
+    self_attn: MultiheadAttention,
+    linear1: Linear,
+    linear2: Linear,
+    norm1: LayerNorm,
+    norm2: LayerNorm,
+}
+
+#[derive(Debug, Clone)]
+pub struct EncoderScratch {
+    attention: AttentionScratch,
+    branch: Vec<f32>,
+    hidden: Vec<f32>,
+}
+
+impl EncoderScratch {
+    pub fn new(tokens: usize, d: usize, ff: usize) -> Self {
+        Self { attention: AttentionScratch::new(tokens, d), branch: vec![0.0; tokens * d], hidden: vec![0.0; tokens * ff] }
+    }
+}
+
+impl EncoderLayer {
+    pub fn load(scope: &Scope, d: usize, heads: usize, ff: usize) -> Self {
+        Self {
+            self_attn: MultiheadAttention::load(&scope.pp("self_attn"), d, heads),
+            linear1: Linear::load(&scope.pp("linear1"), d, ff),
+            linear2: Linear::load(&scope.pp("linear2"), ff, d),
+            norm1: LayerNorm::load(&scope.pp("norm1"), d),
+            norm2: LayerNorm::load(&scope.pp("norm2"), d),
+        }
+    }
+
+    /// x [tokens, d], in place.
+    pub fn forward_in_place(&self, path: Path, x: &mut [f32], tokens: usize, s: &mut EncoderScratch) {
+        self.self_attn.forward(path, x, tokens, &mut s.branch, &mut s.attention);
+        add_in_place(x, &s.branch);
+        self.norm1.forward_in_place(path, x);
+        self.linear1.forward_tokens(path, x, tokens, &mut s.hidden);
+        relu_in_place(&mut s.hidden);
+        self.linear2.forward_tokens(path, &s.hidden, tokens, &mut s.branch);
+        add_in_place(x, &s.branch);
+        self.norm2.forward_in_place(path, x);
+    }
+
+    pub fn weight_bytes(&self) -> usize {
+        self.self_attn.weight_bytes() + self.linear1.weight_bytes() + self.linear2.weight_bytes() + 4 * 4 * self.linear2.outputs()
+    }
+}
+
+fn add_in_place(x: &mut [f32], y: &[f32]) {
+    for (a, b) in x.iter_mut().zip(y) {
+        *a += b;
+    }
+}

@@ -1,0 +1,221 @@
+//! The Rust forward pass against PyTorch, on the committed fixtures in `tests/golden/`
+//! (written by `python -m nemo_torch.golden --weights weights/nemo.pt --prepared
+//! .cache/train.safetensors`; re-run it whenever the weights or the fixture format change).
+//! Layer by layer and frame by frame, every value within 1e-5 absolute; then determinism.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nemo_core::model::{HmdNemo, Session, Trace};
+use nemo_core::nn::{EncoderLayer, EncoderScratch, GruCell, GruScratch, LayerNorm, Linear, MultiheadAttention, AttentionScratch, WeightStore};
+use nemo_core::tensor::Tensor;
+use nemo_core::tensor::kernels::Path as KernelPath;
+use nemo_core::tensor::math;
+
+const TOLERANCE: f32 = 1e-5;
+const FORMAT_VERSION: &str = "1";
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn fixture(name: &str) -> (BTreeMap<String, Tensor>, BTreeMap<String, String>) {
+    let path = root().join("tests/golden").join(name);
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}; regenerate with python -m nemo_torch.golden", path.display()));
+    let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    let meta: BTreeMap<String, String> = meta.metadata().clone().unwrap_or_default().into_iter().collect();
+    assert_eq!(meta.get("format_version").map(String::as_str), Some(FORMAT_VERSION), "{name}: fixture format changed; regenerate with {}", meta.get("regenerate").cloned().unwrap_or_default());
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<String> = st.names().into_iter().map(str::to_string).collect();
+    let tensors = names
+        .into_iter()
+        .map(|n| {
+            let v = st.tensor(&n).unwrap_or_else(|e| panic!("{e}"));
+            let data: Vec<f32> = match v.dtype() {
+                safetensors::Dtype::F32 => v.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
+                safetensors::Dtype::U8 => v.data().iter().map(|b| f32::from(*b)).collect(),
+                other => panic!("{n}: dtype {other:?}"),
+            };
+            let t = Tensor::new(v.shape().to_vec(), data).unwrap_or_else(|e| panic!("{e}"));
+            (n, t)
+        })
+        .collect();
+    (tensors, meta)
+}
+
+fn max_abs(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+fn check(what: &str, got: &[f32], want: &[f32]) -> f32 {
+    let d = max_abs(got, want);
+    assert!(d <= TOLERANCE, "{what}: max |Rust − PyTorch| = {d:e} > {TOLERANCE:e}");
+    d
+}
+
+fn sub_store(t: &BTreeMap<String, Tensor>, prefix: &str) -> WeightStore {
+    let inner = t
+        .iter()
+        .filter_map(|(k, v)| k.strip_prefix(&format!("{prefix}.")).filter(|k| !k.starts_with("input") && !k.starts_with("output") && !k.starts_with("hidden")).map(|k| (k.to_string(), v.clone())))
+        .collect();
+    WeightStore::new(prefix, inner)
+}
+
+#[test]
+fn layers_match_pytorch() {
+    let (t, _) = fixture("layers.safetensors");
+    let get = |n: &str| t.get(n).unwrap_or_else(|| panic!("fixture lacks {n}")).data().to_vec();
+    for path in KernelPath::available() {
+        let store = sub_store(&t, "linear");
+        let lin = Linear::load(&store.root(), 37, 19);
+        store.finish().unwrap_or_else(|e| panic!("{e}"));
+        let mut y = vec![0.0; 5 * 19];
+        lin.forward_tokens(path, &get("linear.input"), 5, &mut y);
+        let d_lin = check("nn.Linear", &y, &get("linear.output"));
+
+        let store = sub_store(&t, "gru");
+        let gru = GruCell::load(&store.root(), 33, 24);
+        store.finish().unwrap_or_else(|e| panic!("{e}"));
+        let (x, h0, want) = (get("gru.input"), get("gru.hidden"), get("gru.output"));
+        let mut s = GruScratch::new(24);
+        let mut d_gru = 0.0f32;
+        for b in 0..3 {
+            let mut h = h0[b * 24..(b + 1) * 24].to_vec();
+            gru.step(path, &x[b * 33..(b + 1) * 33], &mut h, &mut s);
+            d_gru = d_gru.max(check("nn.GRUCell", &h, &want[b * 24..(b + 1) * 24]));
+        }
+
+        let store = sub_store(&t, "mha");
+        let mha = MultiheadAttention::load(&store.root(), 64, 4);
+        store.finish().unwrap_or_else(|e| panic!("{e}"));
+        let (x, want) = (get("mha.input"), get("mha.output"));
+        let mut s = AttentionScratch::new(5, 64);
+        let mut d_mha = 0.0f32;
+        for b in 0..2 {
+            let mut y = vec![0.0; 5 * 64];
+            mha.forward(path, &x[b * 320..(b + 1) * 320], 5, &mut y, &mut s);
+            d_mha = d_mha.max(check("nn.MultiheadAttention", &y, &want[b * 320..(b + 1) * 320]));
+        }
+
+        let store = sub_store(&t, "encoder_layer");
+        let enc = EncoderLayer::load(&store.root(), 64, 4, 128);
+        store.finish().unwrap_or_else(|e| panic!("{e}"));
+        let (x, want) = (get("encoder_layer.input"), get("encoder_layer.output"));
+        let mut s = EncoderScratch::new(5, 64, 128);
+        let mut d_enc = 0.0f32;
+        for b in 0..2 {
+            let mut y = x[b * 320..(b + 1) * 320].to_vec();
+            enc.forward_in_place(path, &mut y, 5, &mut s);
+            d_enc = d_enc.max(check("nn.TransformerEncoderLayer", &y, &want[b * 320..(b + 1) * 320]));
+        }
+
+        let store = sub_store(&t, "layer_norm");
+        let norm = LayerNorm::load(&store.root(), 64);
+        store.finish().unwrap_or_else(|e| panic!("{e}"));
+        let mut y = get("layer_norm.input");
+        norm.forward_in_place(path, &mut y);
+        let d_norm = check("nn.LayerNorm", &y, &get("layer_norm.output"));
+
+        let x = get("act.input");
+        let d_tanh = check("tanh", &x.iter().map(|v| math::tanh(*v)).collect::<Vec<_>>(), &get("act.tanh"));
+        let d_sig = check("sigmoid", &x.iter().map(|v| math::sigmoid(*v)).collect::<Vec<_>>(), &get("act.sigmoid"));
+        println!("{path:?}: max |Rust − PyTorch|: Linear {d_lin:e}, GRUCell {d_gru:e}, MHA {d_mha:e}, EncoderLayer {d_enc:e}, LayerNorm {d_norm:e}, tanh {d_tanh:e}, sigmoid {d_sig:e}");
+    }
+}
+
+fn model() -> HmdNemo {
+    HmdNemo::load(&root().join("weights/nemo.pt")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn frame_inputs(t: &BTreeMap<String, Tensor>, f: usize) -> ([f32; 90], [bool; 2]) {
+    let feats = t["input.features"].data();
+    let obs = t["input.observed"].data();
+    (std::array::from_fn(|k| feats[f * 90 + k]), [obs[2 * f] != 0.0, obs[2 * f + 1] != 0.0])
+}
+
+#[test]
+fn every_intermediate_of_an_ht_stream_matches_pytorch() {
+    let (t, meta) = fixture("nemo_ht_stream.safetensors");
+    assert_eq!(meta.get("weights").map(String::as_str), Some("nemo.pt"), "fixtures made from other weights; regenerate");
+    let model = model();
+    let frames = t["input.features"].shape()[0];
+    let mut worst: BTreeMap<&str, f32> = BTreeMap::new();
+    let mut session = Session::with_path(&model, KernelPath::detect());
+    for f in 0..frames {
+        let (features, observed) = frame_inputs(&t, f);
+        let mut trace = Trace::default();
+        let out = session.step_features(&features, observed, Some(&mut trace)).clone();
+        let row = |name: &str| -> Vec<f32> {
+            let tensor = &t[&format!("output.{name}")];
+            let per = tensor.len() / tensor.shape()[0];
+            tensor.data()[f * per..(f + 1) * per].to_vec()
+        };
+        let mut cmp = |name: &'static str, got: &[f32], want: Vec<f32>| {
+            let d = check(&format!("frame {f} {name}"), got, &want);
+            let w = worst.entry(name).or_insert(0.0);
+            *w = w.max(d);
+        };
+        if f == 0 {
+            cmp("initial_hidden", &trace.initial_hidden, t["output.initial_hidden"].data().to_vec());
+        }
+        cmp("embedding", &trace.embedding, row("embedding"));
+        cmp("gru_input", &trace.gru_input, row("gru_input"));
+        cmp("hidden", &trace.hidden, row("hidden"));
+        for (l, name) in ["encoder_layer0", "encoder_layer1", "encoder_layer2", "encoder_layer3"].into_iter().enumerate() {
+            cmp(name, &trace.encoder_layers[l], row(name));
+        }
+        cmp("next_token", &trace.next_token, row("next_token"));
+        cmp("forecast", &out.forecast.concat(), row("forecast"));
+        cmp("rot6d", &out.pose[..132], row("rot6d"));
+        cmp("root_m", &out.pose[132..], row("root_m"));
+    }
+    println!("max |Rust − PyTorch| over {frames} frames: {worst:?}");
+}
+
+fn run_long(model: &HmdNemo, path: KernelPath, t: &BTreeMap<String, Tensor>, frames: usize) -> Vec<f32> {
+    let mut session = Session::with_path(model, path);
+    let mut out = Vec::with_capacity(frames * 153);
+    for f in 0..frames {
+        let (features, observed) = frame_inputs(t, f);
+        let o = session.step_features(&features, observed, None);
+        out.extend_from_slice(&o.pose);
+        out.extend_from_slice(&o.forecast.concat());
+    }
+    out
+}
+
+#[test]
+fn a_whole_log_of_1200_frames_matches_pytorch() {
+    let (t, _) = fixture("nemo_ht_long.safetensors");
+    let model = model();
+    let frames = t["input.features"].shape()[0];
+    assert!(frames >= 1000);
+    let got = run_long(&model, KernelPath::detect(), &t, frames);
+    let mut want = Vec::with_capacity(got.len());
+    for f in 0..frames {
+        want.extend_from_slice(&t["output.rot6d"].data()[f * 132..(f + 1) * 132]);
+        want.extend_from_slice(&t["output.root_m"].data()[f * 3..(f + 1) * 3]);
+        want.extend_from_slice(&t["output.forecast"].data()[f * 18..(f + 1) * 18]);
+    }
+    let d = check("1200-frame stream", &got, &want);
+    println!("max |Rust − PyTorch| over {frames} frames (pose, root, forecasts): {d:e}");
+}
+
+#[test]
+fn same_bits_every_time_on_every_kernel_path_and_from_either_checkpoint_format() {
+    // 300 frames: the portable path's fused multiply-adds are software on most builds.
+    let (t, _) = fixture("nemo_ht_long.safetensors");
+    let model = model();
+    let frames = 300;
+    let reference = run_long(&model, KernelPath::Scalar, &t, frames);
+    for path in KernelPath::available() {
+        for _ in 0..2 {
+            let again = run_long(&model, path, &t, frames);
+            assert!(again.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()), "{path:?} differs from the scalar path");
+        }
+    }
+    let from_safetensors = HmdNemo::load(&root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
+    let other = run_long(&from_safetensors, KernelPath::detect(), &t, frames);
+    assert!(other.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()), ".pt and .safetensors give other bits");
+}
