@@ -1,8 +1,10 @@
-//! `nemo`: prepare data, make and inspect tracking logs, render skeletons.
+//! `nemo`: prepare data, run and evaluate HMD-NeMo, make and inspect tracking logs, render skeletons.
 
+mod eval;
 mod log;
 mod prepare;
 mod render;
+mod run;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,6 +22,10 @@ struct Cli {
 enum Command {
     /// Retarget every clip of a split onto NeMo-22 and write the training tensors.
     Prepare(prepare::Args),
+    /// Run a tracking log through HMD-NeMo frame by frame; metrics when it has ground truth.
+    Run(run::Args),
+    /// Evaluate weights on a split on the Rust path (the Python evaluation's metrics).
+    Eval(eval::Args),
     /// Tracking logs (.nemolog): make one from mocap, describe one.
     #[command(subcommand)]
     Log(log::LogCommand),
@@ -42,6 +48,8 @@ fn main() -> ExitCode {
         Command::Prepare(args) => prepare::run(&args),
         Command::RenderSkeleton { clip, frame, out } => render::run(&clip, frame, &out),
         Command::Log(command) => log::run(&command),
+        Command::Run(args) => run::run(&args),
+        Command::Eval(args) => eval::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,6 +8,7 @@ pub mod dataset;
 pub mod fk;
 pub mod headset;
 pub mod log;
+pub mod metrics;
 pub mod model;
 pub mod motion;
 pub mod nn;

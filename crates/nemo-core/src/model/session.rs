@@ -7,7 +7,7 @@ use glam::{Quat, Vec3};
 use super::network::{NetworkState, Scratch};
 use super::{HmdNemo, NetworkOutput, Trace, FORECAST, OUTPUT};
 use crate::fk::forward_kinematics;
-use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder};
+use crate::headset::{HmdFrame, Pose6, SignalEncoder};
 use crate::rotation::{Rot6d, rot6d_to_quat};
 use crate::skeleton::{JOINT_COUNT, Skeleton};
 use crate::tensor::kernels::Path;
@@ -74,7 +74,7 @@ impl<'m> Session<'m> {
     pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
         let encoded = self.encoder.encode(frame);
         self.model.step(self.path, &encoded.features, encoded.observed, &mut self.state, &mut self.scratch, &mut self.output, None);
-        self.pose = body_pose(&self.output, &encoded, &self.skeleton);
+        self.pose = body_pose_from_output(&self.output, &encoded.heading, &self.skeleton);
         &self.pose
     }
 
@@ -86,21 +86,22 @@ impl<'m> Session<'m> {
     }
 }
 
-/// Network outputs (heading frame) → the body in the world.
-fn body_pose(out: &NetworkOutput, e: &EncodedFrame, skeleton: &Skeleton) -> BodyPose {
+/// Network outputs (in the frame's heading frame) → the body in the world.
+pub fn body_pose_from_output(out: &NetworkOutput, heading: &Pose6, skeleton: &Skeleton) -> BodyPose {
+    let e = heading;
     let mut local_rotations = [Quat::IDENTITY; JOINT_COUNT];
     for (j, q) in local_rotations.iter_mut().enumerate() {
         let r: Rot6d = std::array::from_fn(|k| out.pose[j * 6 + k]);
         *q = rot6d_to_quat(&r);
     }
-    local_rotations[0] = (e.heading.rotation * local_rotations[0]).normalize();
+    local_rotations[0] = (e.rotation * local_rotations[0]).normalize();
     let root_h = Vec3::new(out.pose[OUTPUT - 3], out.pose[OUTPUT - 2], out.pose[OUTPUT - 1]);
-    let root_m = e.heading.rotation * root_h + e.heading.position_m;
+    let root_m = e.rotation * root_h + e.position_m;
     let world = forward_kinematics(skeleton, &local_rotations, root_m);
     let hand_forecasts = std::array::from_fn(|k| {
         let f = &out.forecast[k];
         let r: Rot6d = std::array::from_fn(|i| f[i]);
-        Pose6 { rotation: (e.heading.rotation * rot6d_to_quat(&r)).normalize(), position_m: e.heading.rotation * Vec3::new(f[6], f[7], f[8]) + e.heading.position_m }
+        Pose6 { rotation: (e.rotation * rot6d_to_quat(&r)).normalize(), position_m: e.rotation * Vec3::new(f[6], f[7], f[8]) + e.position_m }
     });
     BodyPose { local_rotations, root_m, joints_m: world.map(|j| j.position_m), hand_forecasts }
 }

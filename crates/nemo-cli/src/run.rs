@@ -1,0 +1,78 @@
+//! `nemo run`: a tracking log through HMD-NeMo, one frame at a time, as an engine would; the
+//! body per frame as JSON Lines, and the metrics when the log carries ground truth.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use glam::{Quat, Vec3};
+use nemo_core::dataset::CANONICAL_FPS;
+use nemo_core::log::{read_log, resample};
+use nemo_core::metrics::{markdown_table, mean_over_sequences, sequence_metrics};
+use nemo_core::model::{HmdNemo, Session};
+use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// HMD-NeMo weights: weights/nemo.pt or .safetensors.
+    #[arg(long)]
+    weights: PathBuf,
+    /// The tracking log (.nemolog), any rate: resampled to 60 Hz.
+    #[arg(long)]
+    log: PathBuf,
+    /// The body per frame: JSON Lines `{t, root, rotations[22] (x, y, z, w), joints[22]}`.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn q(v: Quat) -> [f32; 4] {
+    [v.x, v.y, v.z, v.w]
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let model = HmdNemo::load(&args.weights)?;
+    let log = resample(&read_log(&args.log)?, f64::from(CANONICAL_FPS));
+    let skeleton = Skeleton::neutral();
+    let mut session = Session::new(&model);
+    let mut out = std::io::BufWriter::new(std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?);
+    let (mut rotations, mut joints): (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) = (Vec::new(), Vec::new());
+    let started = Instant::now();
+    for frame in &log.frames {
+        let body = session.step(&frame.hmd);
+        rotations.push(body.local_rotations);
+        joints.push(body.joints_m);
+        let line = serde_json::json!({
+            "t": frame.time_s,
+            "root": body.root_m.to_array(),
+            "rotations": body.local_rotations.iter().map(|r| q(*r)).collect::<Vec<_>>(),
+            "joints": body.joints_m.iter().map(|p| p.to_array()).collect::<Vec<_>>(),
+        });
+        writeln!(out, "{line}")?;
+    }
+    out.flush()?;
+    let seconds = started.elapsed().as_secs_f64();
+    let [l, r] = log.tracked_fraction();
+    println!(
+        "{}: {} frames ({:.1} s at 60 Hz; left hand tracked {:.1} %, right {:.1} %) in {:.2} s ({:.0} frames/s) -> {}",
+        args.log.display(),
+        log.frames.len(),
+        log.duration_s(),
+        100.0 * l,
+        100.0 * r,
+        seconds,
+        log.frames.len() as f64 / seconds,
+        args.out.display()
+    );
+    if log.has_ground_truth() {
+        let gt: Vec<_> = log.frames.iter().filter_map(|f| f.ground_truth).collect();
+        let gt_rot: Vec<[Quat; JOINT_COUNT]> = gt.iter().map(|p| p.local_rotations).collect();
+        let gt_p: Vec<[Vec3; JOINT_COUNT]> = gt.iter().map(|p| p.world(&skeleton).map(|j| j.position_m)).collect();
+        let m = sequence_metrics(&rotations, &gt_rot, &joints, &gt_p, f64::from(CANONICAL_FPS));
+        let summary = mean_over_sequences(&[m], log.frames.len());
+        print!("\n{}", markdown_table(&[(format!("{} on {}", args.weights.display(), args.log.display()), summary)]));
+    } else {
+        println!("(the log has no ground truth: no metrics)");
+    }
+    Ok(())
+}

@@ -1,0 +1,172 @@
+//! Evaluation metrics as AvatarPoser and AGRoL compute them — the same definitions, keys and
+//! order as `python/nemo_torch/metrics.py`, so `nemo eval` and `python -m nemo_torch.eval`
+//! agree. Each metric per sequence first, then the mean over sequences.
+
+use glam::{Quat, Vec3};
+use serde::Serialize;
+
+use crate::rotation::quat_to_axis_angle;
+use crate::skeleton::{JOINT_COUNT, parts};
+
+/// One sequence's (or the mean's) metrics; the JSON keys are the contract.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Metrics {
+    pub mpjre_deg: f64,
+    pub mpjpe_cm: f64,
+    pub mpjve_cm_s: f64,
+    pub jitter_1e2_m_s3: f64,
+    pub upper_mpjpe_cm: f64,
+    pub lower_mpjpe_cm: f64,
+    pub hh_mpjpe_cm: f64,
+    pub upper_mpjve_cm_s: f64,
+    pub lower_mpjve_cm_s: f64,
+    pub hh_mpjve_cm_s: f64,
+}
+
+/// The mean over sequences, with counts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Summary {
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    pub frames: usize,
+    pub clips: usize,
+}
+
+fn mean_over(err: &[[f64; JOINT_COUNT]], joints: &[usize]) -> f64 {
+    if err.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = err.iter().map(|e| joints.iter().map(|j| e[*j]).sum::<f64>()).sum();
+    sum / (err.len() * joints.len()) as f64
+}
+
+/// Metrics of one sequence: predicted and true local rotations (root first) and world joint
+/// positions [m] per frame, at `fps`.
+pub fn sequence_metrics(pred_rot: &[[Quat; JOINT_COUNT]], gt_rot: &[[Quat; JOINT_COUNT]], pred_p: &[[Vec3; JOINT_COUNT]], gt_p: &[[Vec3; JOINT_COUNT]], fps: f64) -> Metrics {
+    let all: Vec<usize> = (0..JOINT_COUNT).collect();
+    let pi = std::f64::consts::PI;
+    let mut rot_sum = 0.0f64;
+    for (p, g) in pred_rot.iter().zip(gt_rot) {
+        for j in 1..JOINT_COUNT {
+            let (a, b) = (quat_to_axis_angle(p[j]), quat_to_axis_angle(g[j]));
+            for k in 0..3 {
+                let d = f64::from(a[k]) - f64::from(b[k]);
+                rot_sum += ((d + pi).rem_euclid(2.0 * pi) - pi).abs();
+            }
+        }
+    }
+    let mpjre_deg = (rot_sum / (pred_rot.len().max(1) * 21 * 3) as f64).to_degrees();
+    let dist = |a: Vec3, b: Vec3| f64::from((a - b).length());
+    let err: Vec<[f64; JOINT_COUNT]> = pred_p.iter().zip(gt_p).map(|(p, g)| std::array::from_fn(|j| dist(p[j], g[j]))).collect();
+    let verr: Vec<[f64; JOINT_COUNT]> = (1..pred_p.len())
+        .map(|t| std::array::from_fn(|j| f64::from(((pred_p[t][j] - pred_p[t - 1][j]) - (gt_p[t][j] - gt_p[t - 1][j])).length()) * fps))
+        .collect();
+    let jitter: Vec<[f64; JOINT_COUNT]> = (3..pred_p.len())
+        .map(|t| {
+            std::array::from_fn(|j| {
+                let p = |k: usize| pred_p[k][j].as_dvec3();
+                (p(t) - 3.0 * p(t - 1) + 3.0 * p(t - 2) - p(t - 3)).length() * fps.powi(3)
+            })
+        })
+        .collect();
+    Metrics {
+        mpjre_deg,
+        mpjpe_cm: mean_over(&err, &all) * 100.0,
+        mpjve_cm_s: mean_over(&verr, &all) * 100.0,
+        jitter_1e2_m_s3: mean_over(&jitter, &all) / 100.0,
+        upper_mpjpe_cm: mean_over(&err, &parts::UPPER) * 100.0,
+        lower_mpjpe_cm: mean_over(&err, &parts::LOWER) * 100.0,
+        hh_mpjpe_cm: mean_over(&err, &parts::HEAD_AND_HANDS) * 100.0,
+        upper_mpjve_cm_s: mean_over(&verr, &parts::UPPER) * 100.0,
+        lower_mpjve_cm_s: mean_over(&verr, &parts::LOWER) * 100.0,
+        hh_mpjve_cm_s: mean_over(&verr, &parts::HEAD_AND_HANDS) * 100.0,
+    }
+}
+
+/// The mean over sequences.
+pub fn mean_over_sequences(per_sequence: &[Metrics], frames: usize) -> Summary {
+    let n = per_sequence.len().max(1) as f64;
+    let m = |f: fn(&Metrics) -> f64| per_sequence.iter().map(f).sum::<f64>() / n;
+    Summary {
+        metrics: Metrics {
+            mpjre_deg: m(|x| x.mpjre_deg),
+            mpjpe_cm: m(|x| x.mpjpe_cm),
+            mpjve_cm_s: m(|x| x.mpjve_cm_s),
+            jitter_1e2_m_s3: m(|x| x.jitter_1e2_m_s3),
+            upper_mpjpe_cm: m(|x| x.upper_mpjpe_cm),
+            lower_mpjpe_cm: m(|x| x.lower_mpjpe_cm),
+            hh_mpjpe_cm: m(|x| x.hh_mpjpe_cm),
+            upper_mpjve_cm_s: m(|x| x.upper_mpjve_cm_s),
+            lower_mpjve_cm_s: m(|x| x.lower_mpjve_cm_s),
+            hh_mpjve_cm_s: m(|x| x.hh_mpjve_cm_s),
+        },
+        frames,
+        clips: per_sequence.len(),
+    }
+}
+
+/// The Markdown table the Python evaluation prints, one row per (label, summary).
+pub fn markdown_table(rows: &[(String, Summary)]) -> String {
+    let mut s = String::from("| model | MPJRE ° | MPJPE cm | MPJVE cm/s | Jitter 10² m/s³ | upper MPJPE | lower MPJPE | head&hands MPJPE | upper MPJVE | lower MPJVE | head&hands MPJVE |\n");
+    s += &format!("|{}\n", "---|".repeat(11));
+    for (label, sum) in rows {
+        let m = &sum.metrics;
+        let v = [m.mpjre_deg, m.mpjpe_cm, m.mpjve_cm_s, m.jitter_1e2_m_s3, m.upper_mpjpe_cm, m.lower_mpjpe_cm, m.hh_mpjpe_cm, m.upper_mpjve_cm_s, m.lower_mpjve_cm_s, m.hh_mpjve_cm_s];
+        s += &format!("| {label} | {} |\n", v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(" | "));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn still(t: usize) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) {
+        (vec![[Quat::IDENTITY; JOINT_COUNT]; t], vec![[Vec3::ZERO; JOINT_COUNT]; t])
+    }
+
+    #[test]
+    fn constant_offset_and_a_moving_wrist() {
+        let (r, p) = still(6);
+        let mut q = p.clone();
+        for f in &mut q {
+            for j in f.iter_mut() {
+                j.x += 0.03;
+            }
+        }
+        let m = sequence_metrics(&r, &r, &q, &p, 60.0);
+        assert!((m.mpjpe_cm - 3.0).abs() < 1e-5 && m.mpjve_cm_s.abs() < 1e-6 && (m.hh_mpjpe_cm - 3.0).abs() < 1e-5);
+        let mut w = p.clone();
+        for (t, f) in w.iter_mut().enumerate() {
+            f[20].y = 0.01 * t as f32;
+        }
+        let m = sequence_metrics(&r, &r, &w, &p, 60.0);
+        assert!((m.mpjve_cm_s - 60.0 / 22.0).abs() < 1e-3, "{}", m.mpjve_cm_s);
+        assert!((m.hh_mpjve_cm_s - 20.0).abs() < 1e-3);
+        assert!(m.jitter_1e2_m_s3.abs() < 1e-2, "constant velocity: {}", m.jitter_1e2_m_s3);
+    }
+
+    #[test]
+    fn rotation_error_skips_the_root_and_wraps() {
+        let (r, p) = still(2);
+        let mut pred = r.clone();
+        let mut gt = r.clone();
+        for f in 0..2 {
+            pred[f][0] = Quat::from_rotation_x(1.0);
+            pred[f][5] = Quat::from_rotation_z(std::f32::consts::PI - 0.01);
+            gt[f][5] = Quat::from_rotation_z(-std::f32::consts::PI + 0.01);
+        }
+        let m = sequence_metrics(&pred, &gt, &p, &p, 60.0);
+        assert!((m.mpjre_deg - 0.02f64.to_degrees() / 63.0).abs() < 1e-3, "{}", m.mpjre_deg);
+    }
+
+    #[test]
+    fn json_keys_are_the_contract() {
+        let s = serde_json::to_value(mean_over_sequences(&[Metrics::default()], 10)).unwrap_or_default();
+        let mut keys: Vec<&str> = s.as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
+        keys.sort();
+        let mut want = vec!["mpjre_deg", "mpjpe_cm", "mpjve_cm_s", "jitter_1e2_m_s3", "upper_mpjpe_cm", "lower_mpjpe_cm", "hh_mpjpe_cm", "upper_mpjve_cm_s", "lower_mpjve_cm_s", "hh_mpjve_cm_s", "frames", "clips"];
+        want.sort();
+        assert_eq!(keys, want);
+    }
+}
