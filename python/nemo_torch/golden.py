@@ -7,6 +7,7 @@ clip's features, both hands dropping out and coming back), and per frame every i
 (embedding, GRU input after mask-token substitution, hidden states, each encoder layer's
 output, TAMT tokens and forecasts) and the final outputs, in float32, for its first 120
 frames; `nemo_ht_long.safetensors`: the same stream's 1,200 frames, inputs and final outputs.
+`tests/golden/checkpoints/`: tiny torch.save files the Rust reader must read or refuse.
 And `tests/golden/layers.safetensors`: PyTorch's own `nn.Linear`, `nn.GRUCell`,
 `nn.MultiheadAttention`, `nn.TransformerEncoderLayer` and `nn.LayerNorm` on random inputs,
 weights included, for layer-by-layer tests. Both carry `format_version` in their metadata;
@@ -110,6 +111,28 @@ def layer_fixtures(seed: int = 7) -> dict:
     return {k: v.detach().clone().contiguous().float() for k, v in t.items()}
 
 
+class _Exploit:
+    """Pickles as a call of os.system: what a malicious checkpoint does. Never unpickled here."""
+
+    def __reduce__(self):
+        return (os.system, ("echo this checkpoint ran code",))
+
+
+def checkpoint_fixtures(out: str):
+    """Small torch.save files for the Rust checkpoint reader: valid (float32, bfloat16), and
+    files it must refuse (a pickle that calls os.system; a whole pickled module)."""
+    os.makedirs(out, exist_ok=True)
+    torch.manual_seed(3)
+    lin = torch.nn.Linear(3, 2)
+    state = {k: v.detach().clone() for k, v in lin.state_dict().items()}
+    torch.save(lin.state_dict(), os.path.join(out, "linear_state_dict.pt"))
+    save_file(state, os.path.join(out, "linear_state_dict.safetensors"))
+    torch.save({k: v.to(torch.bfloat16) for k, v in state.items()}, os.path.join(out, "linear_bf16.pt"))
+    torch.save({"weight": state["weight"].t()}, os.path.join(out, "transposed.pt"))  # non-contiguous
+    torch.save(lin, os.path.join(out, "whole_module.pt"))
+    torch.save({"weight": state["weight"], "payload": _Exploit()}, os.path.join(out, "exploit.pt"))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--weights", required=True)
@@ -132,6 +155,7 @@ def main(argv=None):
     save_file(tensors, os.path.join(args.out, "nemo_ht_stream.safetensors"), metadata=meta)
     save_file(long, os.path.join(args.out, "nemo_ht_long.safetensors"), metadata=meta)
     save_file(layer_fixtures(), os.path.join(args.out, "layers.safetensors"), metadata=meta)
+    checkpoint_fixtures(os.path.join(args.out, "checkpoints"))
     print(f"wrote {args.out}/: nemo_ht_stream ({STREAM_FRAMES} frames, every intermediate), nemo_ht_long ({len(feats)} frames) of {clip}; layers")
 
 
