@@ -1,5 +1,6 @@
 //! `nemo`: prepare data, run and evaluate HMD-NeMo, make and inspect tracking logs, render skeletons.
 
+mod bench;
 mod eval;
 mod log;
 mod prepare;
@@ -26,6 +27,8 @@ enum Command {
     Run(run::Args),
     /// Evaluate weights on a split on the Rust path (the Python evaluation's metrics).
     Eval(eval::Args),
+    /// Time one avatar's per-frame step against the memory-bandwidth floor.
+    Bench(bench::Args),
     /// Tracking logs (.nemolog): make one from mocap, describe one.
     #[command(subcommand)]
     Log(log::LogCommand),
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Log(command) => log::run(&command),
         Command::Run(args) => run::run(&args),
         Command::Eval(args) => eval::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
