@@ -46,7 +46,7 @@ pub fn predict(model: &HmdNemo, clip: &PreparedClip, scenario: Scenario, skeleto
         };
         let out = session.step_features(features, observed, None);
         let heading = Pose6 { rotation: Quat::from_rotation_y(clip.heading_yaw_rad[f]), position_m: clip.heading_origin_m[f] };
-        let body = body_pose_from_output(out, &heading, skeleton);
+        let body = body_pose_from_output(out, &heading, skeleton, 1.0);
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
     }

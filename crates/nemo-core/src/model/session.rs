@@ -25,11 +25,32 @@ pub struct BodyPose {
     pub hand_forecasts: [Pose6; 2],
 }
 
+/// How tall the user is: the signal is scaled onto NeMo-22's 1.745 m body and the body back
+/// onto the user, so short and tall users both get a body that reaches their hands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum UserHeight {
+    /// The user's standing height [m].
+    Given(f32),
+    /// From the highest headset position over the stream's first second (people start
+    /// standing): height = headset height / (NeMo-22's eye height / stature).
+    Estimate,
+    /// The canonical body as it is (1.745 m).
+    Neutral,
+}
+
+/// Frames over which `UserHeight::Estimate` looks for the standing headset height.
+pub const HEIGHT_ESTIMATE_FRAMES: usize = 60;
+
 /// One avatar's stream.
 #[derive(Debug, Clone)]
 pub struct Session<'m> {
     model: &'m HmdNemo,
     path: Path,
+    height: UserHeight,
+    /// User height / neutral height, and the frames seen for the estimate.
+    scale: f32,
+    estimate_frames: usize,
+    neutral: Skeleton,
     skeleton: Skeleton,
     encoder: SignalEncoder,
     state: NetworkState,
@@ -50,6 +71,10 @@ impl<'m> Session<'m> {
         Self {
             model,
             path,
+            height: UserHeight::Neutral,
+            scale: 1.0,
+            estimate_frames: 0,
+            neutral: skeleton.clone(),
             encoder: SignalEncoder::new(crate::dataset::CANONICAL_FPS),
             state: HmdNemo::initial_state(),
             scratch: Scratch::new(),
@@ -64,17 +89,57 @@ impl<'m> Session<'m> {
         }
     }
 
+    /// Set the user's height (takes effect at once; `reset` keeps it).
+    pub fn set_user_height(&mut self, height: UserHeight) {
+        self.height = height;
+        self.estimate_frames = 0;
+        self.set_scale(match height {
+            UserHeight::Given(h) if h.is_finite() && h > 0.5 && h < 2.6 => h / self.neutral.height_m(),
+            _ => 1.0,
+        });
+    }
+
+    /// The scale in use: user height / 1.745 m.
+    pub fn user_scale(&self) -> f32 {
+        self.scale
+    }
+
+    fn set_scale(&mut self, scale: f32) {
+        self.scale = scale;
+        self.skeleton = self.neutral.scaled(scale);
+    }
+
     /// Start a new stream (a new user, a teleport): forget the past.
     pub fn reset(&mut self) {
         self.encoder.reset();
         self.state = HmdNemo::initial_state();
+        if self.height == UserHeight::Estimate {
+            self.estimate_frames = 0;
+            self.set_scale(1.0);
+        }
     }
 
     /// One 60 Hz frame of headset data → the body.
     pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
-        let encoded = self.encoder.encode(frame);
+        if self.height == UserHeight::Estimate && self.estimate_frames < HEIGHT_ESTIMATE_FRAMES {
+            let eyes = self.neutral.rest_positions_m()[crate::skeleton::joint::HEAD].y + crate::headset::EYES_FROM_HEAD_JOINT_M.y;
+            let height = frame.head.position_m.y / (eyes / self.neutral.height_m());
+            let scale = (height / self.neutral.height_m()).clamp(0.6, 1.4);
+            if self.estimate_frames == 0 || scale > self.scale {
+                self.set_scale(scale);
+            }
+            self.estimate_frames += 1;
+        }
+        // The signal onto the canonical body: positions scale about the stage origin (the
+        // heading frame removes where on the floor the user stands; height is from the floor).
+        let inv = 1.0 / self.scale;
+        let scaled = |p: Pose6| Pose6 { rotation: p.rotation, position_m: p.position_m * inv };
+        let canonical = HmdFrame { head: scaled(frame.head), left_hand: frame.left_hand.map(scaled), right_hand: frame.right_hand.map(scaled) };
+        let encoded = self.encoder.encode(&canonical);
         self.model.step(self.path, &encoded.features, encoded.observed, &mut self.state, &mut self.scratch, &mut self.output, None);
-        self.pose = body_pose_from_output(&self.output, &encoded.heading, &self.skeleton);
+        // Back onto the user: positions scale with the body.
+        let heading = Pose6 { rotation: encoded.heading.rotation, position_m: encoded.heading.position_m * self.scale };
+        self.pose = body_pose_from_output(&self.output, &heading, &self.skeleton, self.scale);
         &self.pose
     }
 
@@ -86,8 +151,10 @@ impl<'m> Session<'m> {
     }
 }
 
-/// Network outputs (in the frame's heading frame) → the body in the world.
-pub fn body_pose_from_output(out: &NetworkOutput, heading: &Pose6, skeleton: &Skeleton) -> BodyPose {
+/// Network outputs (in the frame's heading frame, on the canonical body) → the body in the
+/// world, with the network's positions scaled by `scale` onto `skeleton` (1 for the
+/// canonical body).
+pub fn body_pose_from_output(out: &NetworkOutput, heading: &Pose6, skeleton: &Skeleton, scale: f32) -> BodyPose {
     let e = heading;
     let mut local_rotations = [Quat::IDENTITY; JOINT_COUNT];
     for (j, q) in local_rotations.iter_mut().enumerate() {
@@ -95,13 +162,22 @@ pub fn body_pose_from_output(out: &NetworkOutput, heading: &Pose6, skeleton: &Sk
         *q = rot6d_to_quat(&r);
     }
     local_rotations[0] = (e.rotation * local_rotations[0]).normalize();
-    let root_h = Vec3::new(out.pose[OUTPUT - 3], out.pose[OUTPUT - 2], out.pose[OUTPUT - 1]);
+    let root_h = Vec3::new(out.pose[OUTPUT - 3], out.pose[OUTPUT - 2], out.pose[OUTPUT - 1]) * scale;
     let root_m = e.rotation * root_h + e.position_m;
     let world = forward_kinematics(skeleton, &local_rotations, root_m);
     let hand_forecasts = std::array::from_fn(|k| {
         let f = &out.forecast[k];
         let r: Rot6d = std::array::from_fn(|i| f[i]);
-        Pose6 { rotation: (e.rotation * rot6d_to_quat(&r)).normalize(), position_m: e.rotation * Vec3::new(f[6], f[7], f[8]) + e.position_m }
+        Pose6 { rotation: (e.rotation * rot6d_to_quat(&r)).normalize(), position_m: e.rotation * (Vec3::new(f[6], f[7], f[8]) * scale) + e.position_m }
     });
     BodyPose { local_rotations, root_m, joints_m: world.map(|j| j.position_m), hand_forecasts }
+}
+
+/// A whole log through one session, offline: the body at every frame (the log resampled to
+/// 60 Hz first).
+pub fn run_log(model: &HmdNemo, log: &crate::log::TrackingLog, height: UserHeight) -> Vec<BodyPose> {
+    let log = crate::log::resample(log, f64::from(crate::dataset::CANONICAL_FPS));
+    let mut session = Session::new(model);
+    session.set_user_height(height);
+    log.frames.iter().map(|f| *session.step(&f.hmd)).collect()
 }
