@@ -3,7 +3,8 @@
     python -m nemo_torch.train --prepared train.safetensors --model nemo --out runs/nemo --steps 1600
 
 Resumable: the run folder keeps `checkpoint.pt` (model, optimiser, step, sampler state) and
-a re-run with the same --out continues from it. Writes `log.csv`, `curves.png`, `best.pt`
+a re-run with the same --out continues from it; on a machine without the run folder,
+`--init weights/nemo.pt` continues from the shipped weights (with a fresh optimiser). Writes `log.csv`, `curves.png`, `best.pt`
 (the state_dict with the lowest validation loss) and `last.pt`.
 """
 
@@ -121,6 +122,7 @@ def main(argv=None):
     ap.add_argument("--bf16", choices=["auto", "on", "off"], default="auto", help="bf16 autocast (auto: on)")
     ap.add_argument("--val-every", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--init", help="start from these weights (a state_dict, e.g. weights/nemo.pt) when the run folder has no checkpoint")
     args = ap.parse_args(argv)
 
     torch.set_num_threads(args.threads)
@@ -148,6 +150,9 @@ def main(argv=None):
         torch.set_rng_state(ck["torch_rng"])
         print(f"resumed {args.out} at step {step}")
     else:
+        if args.init:
+            model.load_state_dict(torch.load(args.init, map_location=args.device, weights_only=True))
+            print(f"initialised from {args.init}")
         with open(log_path, "w", newline="") as f:
             csv.writer(f).writerow(LOG_FIELDS)
     n_params = sum(p.numel() for p in model.parameters())
