@@ -54,7 +54,7 @@ fn write_then_read_gives_the_same_frames() {
     assert_eq!(back.header, log.header);
     assert_eq!(back.frames.len(), 3);
     for (a, b) in log.frames.iter().zip(&back.frames) {
-        assert_eq!(a.time_s, b.time_s);
+        assert!((a.time_s - b.time_s).abs() < 1e-9, "timestamps are written to the nanosecond");
         assert!(a.hmd.head.rotation.dot(b.hmd.head.rotation).abs() > 1.0 - 1e-6);
         assert!(a.hmd.head.position_m.abs_diff_eq(b.hmd.head.position_m, 1e-6));
         assert_eq!(a.hmd.left_hand.is_some(), b.hmd.left_hand.is_some());
