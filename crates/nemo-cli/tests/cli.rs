@@ -125,22 +125,21 @@ fn log_info_rejects_an_infinite_number() {
     info_fails("inf", 2, |l| l.replacen("\"t\":0.0", "\"t\":1e999", 1), "out of range");
 }
 
+/// The line with its first quaternion (the head's) replaced by `q`.
+fn with_head_q(line: &str, q: &str) -> String {
+    let i = line.find("\"q\":[").map_or(0, |i| i + 5);
+    let j = i + line[i..].find(']').unwrap_or(0);
+    format!("{}{q}{}", &line[..i], &line[j..])
+}
+
 #[test]
 fn log_info_rejects_a_zero_quaternion() {
-    info_fails("zero-q", 3, |l| {
-        let i = l.find("\"q\":[").map_or(0, |i| i + 5);
-        let j = i + l[i..].find(']').unwrap_or(0);
-        format!("{}0,0,0,0{}", &l[..i], &l[j..])
-    }, "head.q: not a unit quaternion");
+    info_fails("zero-q", 3, |l| with_head_q(l, "0,0,0,0"), "head.q: not a unit quaternion");
 }
 
 #[test]
 fn log_info_rejects_a_non_unit_quaternion() {
-    info_fails("scaled-q", 3, |l| {
-        let i = l.find("\"q\":[").map_or(0, |i| i + 5);
-        let j = i + l[i..].find(']').unwrap_or(0);
-        format!("{}0,0,0,2{}", &l[..i], &l[j..])
-    }, "not a unit quaternion (norm 2");
+    info_fails("scaled-q", 3, |l| with_head_q(l, "0,0,0,2"), "not a unit quaternion (norm 2");
 }
 
 #[test]
