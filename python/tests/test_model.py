@@ -113,4 +113,5 @@ def test_overfits_one_small_batch():
         loss.backward()
         opt.step()
         decay.step()
-    assert float(loss) < 0.02 * first, (first, float(loss))
+    last = float(loss.detach())
+    assert last < 0.02 * first, (first, last)
