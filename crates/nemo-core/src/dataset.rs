@@ -146,8 +146,9 @@ pub fn retarget_error_m(retargeted: &crate::retarget::Retargeted, bvh: &crate::b
     let mut sum = [0.0f64; 3];
     for (f, pose) in retargeted.motion.poses.iter().enumerate() {
         let canonical = pose.world(skeleton);
+        let source = retargeted.source_world(bvh, f);
         for (k, j) in [joint::HEAD, joint::LEFT_WRIST, joint::RIGHT_WRIST].into_iter().enumerate() {
-            if let Some(p) = retargeted.source_position_m(bvh, f, j) {
+            if let Some(p) = retargeted.source_position_m(&source, j) {
                 sum[k] += f64::from((canonical[j].position_m - p).length());
             }
         }

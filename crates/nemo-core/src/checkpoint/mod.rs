@@ -1,6 +1,7 @@
 //! Checkpoint import: `.safetensors`, and `torch.save` files read directly (the zip of
 //! `data.pkl` + storages) with a small unpickler that never imports or executes anything.
 
+mod decode;
 mod pickle;
 mod safetensors_file;
 mod torch_zip;

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use safetensors::{Dtype, SafeTensors};
 
-use super::CheckpointError;
+use super::{CheckpointError, decode};
 use crate::tensor::Tensor;
 
 pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor>, CheckpointError> {
@@ -14,9 +14,9 @@ pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor
         let err = |why: String| CheckpointError::Tensor { path: origin.to_string(), name: name.clone(), why };
         let data = view.data();
         let values: Vec<f32> = match view.dtype() {
-            Dtype::F32 => data.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
-            Dtype::BF16 => data.chunks_exact(2).map(|b| f32::from_bits(u32::from(u16::from_le_bytes([b[0], b[1]])) << 16)).collect(),
-            Dtype::F16 => data.chunks_exact(2).map(|b| f16_to_f32(u16::from_le_bytes([b[0], b[1]]))).collect(),
+            Dtype::F32 => decode::f32_le(data),
+            Dtype::BF16 => decode::bf16_le(data),
+            Dtype::F16 => decode::f16_le(data),
             other => return Err(err(format!("dtype {other:?}; weights must be F32, BF16 or F16"))),
         };
         let tensor = Tensor::new(view.shape().to_vec(), values).map_err(|e| err(e.to_string()))?;
@@ -25,27 +25,9 @@ pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor
     Ok(out)
 }
 
-/// IEEE half → single, exactly.
-pub(super) fn f16_to_f32(h: u16) -> f32 {
-    let sign = u32::from(h >> 15) << 31;
-    let exp = u32::from((h >> 10) & 0x1f);
-    let mant = u32::from(h & 0x3ff);
-    let bits = match (exp, mant) {
-        (0, 0) => sign,
-        (0, m) => {
-            // Subnormal half: normalise.
-            let shift = m.leading_zeros() - 21;
-            sign | ((127 - 15 + 1 - shift) << 23) | ((m << shift) & 0x3ff) << 13
-        }
-        (0x1f, m) => sign | 0x7f80_0000 | (m << 13),
-        (e, m) => sign | ((e + 127 - 15) << 23) | (m << 13),
-    };
-    f32::from_bits(bits)
-}
-
 #[cfg(test)]
 mod tests {
-    use super::f16_to_f32;
+    use super::super::decode::f16_to_f32;
 
     #[test]
     fn half_to_single() {

@@ -5,9 +5,8 @@
 use std::collections::BTreeMap;
 use std::io::Read;
 
-use super::CheckpointError;
+use super::{CheckpointError, decode};
 use super::pickle::{StorageDtype, read_state_dict};
-use super::safetensors_file::f16_to_f32;
 use crate::tensor::Tensor;
 
 pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor>, CheckpointError> {
@@ -56,9 +55,9 @@ pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor
         let end = start + numel * size;
         let bytes = storage.get(start..end).ok_or_else(|| err(format!("storage '{}' holds {} bytes, the tensor needs {start}..{end}", r.storage_key, storage.len())))?;
         let values: Vec<f32> = match r.dtype {
-            StorageDtype::F32 => bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
-            StorageDtype::Bf16 => bytes.chunks_exact(2).map(|b| f32::from_bits(u32::from(u16::from_le_bytes([b[0], b[1]])) << 16)).collect(),
-            StorageDtype::F16 => bytes.chunks_exact(2).map(|b| f16_to_f32(u16::from_le_bytes([b[0], b[1]]))).collect(),
+            StorageDtype::F32 => decode::f32_le(bytes),
+            StorageDtype::Bf16 => decode::bf16_le(bytes),
+            StorageDtype::F16 => decode::f16_le(bytes),
             StorageDtype::F64 | StorageDtype::I64 => return Err(err(format!("dtype {:?}: weights must be float32, bfloat16 or float16", r.dtype))),
         };
         out.insert(name.clone(), Tensor::new(r.size.clone(), values).map_err(|e| err(e.to_string()))?);

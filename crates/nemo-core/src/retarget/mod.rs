@@ -150,11 +150,15 @@ pub struct Retargeted {
 }
 
 impl Retargeted {
-    /// World position [canonical m] the retargeted joint `j` should track at motion frame
-    /// `frame`: the source joint, scaled and floor-shifted like the root.
-    pub fn source_position_m(&self, bvh: &Bvh, frame: usize, j: usize) -> Option<Vec3> {
-        let world = bvh.world(Some(frame + self.first_source_frame));
-        self.calibration.source_position_m(&world, j).map(|p| p + Vec3::Y * self.floor_shift_m)
+    /// The source rig's world transforms at motion frame `frame` (past skipped reference frames).
+    pub fn source_world(&self, bvh: &Bvh, frame: usize) -> Vec<crate::bvh::BvhWorld> {
+        bvh.world(Some(frame + self.first_source_frame))
+    }
+
+    /// World position [canonical m] the retargeted joint `j` should track, from the source's
+    /// `world` at that frame: the source joint, scaled and floor-shifted like the root.
+    pub fn source_position_m(&self, world: &[crate::bvh::BvhWorld], j: usize) -> Option<Vec3> {
+        self.calibration.source_position_m(world, j).map(|p| p + Vec3::Y * self.floor_shift_m)
     }
 }
 
