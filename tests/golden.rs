@@ -6,9 +6,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use nemo_core::model::{HmdNemo, Session, Trace};
+use nemo_core::model::{HmdNemo, Session, SessionBatch, Trace};
 use nemo_core::nn::{EncoderLayer, EncoderScratch, GruCell, GruScratch, LayerNorm, Linear, MultiheadAttention, AttentionScratch, WeightStore};
 use nemo_core::tensor::Tensor;
+use nemo_core::tensor::compute::Compute;
 use nemo_core::tensor::kernels::Path as KernelPath;
 use nemo_core::tensor::math;
 
@@ -67,48 +68,59 @@ fn layers_match_pytorch() {
     let (t, _) = fixture("layers.safetensors");
     let get = |n: &str| t.get(n).unwrap_or_else(|| panic!("fixture lacks {n}")).data().to_vec();
     for path in KernelPath::available() {
+        let c = Compute::serial(path);
         let store = sub_store(&t, "linear");
         let lin = Linear::load(&store.root(), 37, 19);
         store.finish().unwrap_or_else(|e| panic!("{e}"));
         let mut y = vec![0.0; 5 * 19];
-        lin.forward_tokens(path, &get("linear.input"), 5, &mut y);
+        lin.forward_tokens(&c, &get("linear.input"), 5, &mut y);
         let d_lin = check("nn.Linear", &y, &get("linear.output"));
 
         let store = sub_store(&t, "gru");
         let gru = GruCell::load(&store.root(), 33, 24);
         store.finish().unwrap_or_else(|e| panic!("{e}"));
         let (x, h0, want) = (get("gru.input"), get("gru.hidden"), get("gru.output"));
-        let mut s = GruScratch::new(24);
+        // One row at a time, then all three rows as one batch.
+        let mut s = GruScratch::new(24, 3);
         let mut d_gru = 0.0f32;
         for b in 0..3 {
             let mut h = h0[b * 24..(b + 1) * 24].to_vec();
-            gru.step(path, &x[b * 33..(b + 1) * 33], &mut h, &mut s);
+            gru.step(&c, &x[b * 33..(b + 1) * 33], &mut h, 1, &mut s);
             d_gru = d_gru.max(check("nn.GRUCell", &h, &want[b * 24..(b + 1) * 24]));
         }
+        let mut h = h0.clone();
+        gru.step(&c, &x, &mut h, 3, &mut s);
+        d_gru = d_gru.max(check("nn.GRUCell, 3 rows", &h, &want));
 
         let store = sub_store(&t, "mha");
         let mha = MultiheadAttention::load(&store.root(), 64, 4);
         store.finish().unwrap_or_else(|e| panic!("{e}"));
         let (x, want) = (get("mha.input"), get("mha.output"));
-        let mut s = AttentionScratch::new(5, 64);
+        let mut s = AttentionScratch::new(2, 5, 64);
         let mut d_mha = 0.0f32;
         for b in 0..2 {
             let mut y = vec![0.0; 5 * 64];
-            mha.forward(path, &x[b * 320..(b + 1) * 320], 5, &mut y, &mut s);
+            mha.forward(&c, &x[b * 320..(b + 1) * 320], 1, 5, &mut y, &mut s);
             d_mha = d_mha.max(check("nn.MultiheadAttention", &y, &want[b * 320..(b + 1) * 320]));
         }
+        let mut y = vec![0.0; 2 * 5 * 64];
+        mha.forward(&c, &x, 2, 5, &mut y, &mut s);
+        d_mha = d_mha.max(check("nn.MultiheadAttention, 2 sequences", &y, &want));
 
         let store = sub_store(&t, "encoder_layer");
         let enc = EncoderLayer::load(&store.root(), 64, 4, 128);
         store.finish().unwrap_or_else(|e| panic!("{e}"));
         let (x, want) = (get("encoder_layer.input"), get("encoder_layer.output"));
-        let mut s = EncoderScratch::new(5, 64, 128);
+        let mut s = EncoderScratch::new(2, 5, 64, 128);
         let mut d_enc = 0.0f32;
         for b in 0..2 {
             let mut y = x[b * 320..(b + 1) * 320].to_vec();
-            enc.forward_in_place(path, &mut y, 5, &mut s);
+            enc.forward_in_place(&c, &mut y, 1, 5, &mut s);
             d_enc = d_enc.max(check("nn.TransformerEncoderLayer", &y, &want[b * 320..(b + 1) * 320]));
         }
+        let mut y = x.clone();
+        enc.forward_in_place(&c, &mut y, 2, 5, &mut s);
+        d_enc = d_enc.max(check("nn.TransformerEncoderLayer, 2 sequences", &y, &want));
 
         let store = sub_store(&t, "layer_norm");
         let norm = LayerNorm::load(&store.root(), 64);
@@ -218,4 +230,90 @@ fn same_bits_every_time_on_every_kernel_path_and_from_either_checkpoint_format()
     let from_safetensors = HmdNemo::load(&root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
     let other = run_long(&from_safetensors, KernelPath::detect(), &t, frames);
     assert!(other.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()), ".pt and .safetensors give other bits");
+}
+
+fn run_session(session: &mut Session, t: &BTreeMap<String, Tensor>, frames: std::ops::Range<usize>) -> Vec<f32> {
+    let mut out = Vec::new();
+    for f in frames {
+        let (features, observed) = frame_inputs(t, f);
+        let o = session.step_features(&features, observed, None);
+        out.extend_from_slice(&o.pose);
+        out.extend_from_slice(&o.forecast.concat());
+    }
+    out
+}
+
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+#[test]
+fn threads_and_batching_never_change_a_bit() {
+    let (t, _) = fixture("nemo_ht_long.safetensors");
+    let model = model();
+    let frames = 240;
+    for path in KernelPath::available().into_iter().filter(|p| *p != KernelPath::Scalar) {
+        let reference = run_long(&model, path, &t, frames);
+        for threads in [2, 3] {
+            let mut session = Session::with_path(&model, path);
+            session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
+            assert!(same_bits(&run_session(&mut session, &t, 0..frames), &reference), "{path:?}: {threads} threads differ from 1");
+        }
+        // Seven streams, each starting at its own frame of the fixture (other inputs, other
+        // hands visible), stepped together on 1 and 2 threads, against each stream alone.
+        let streams = 7;
+        let start = |k: usize| k * 97;
+        let alone: Vec<Vec<f32>> = (0..streams).map(|k| run_session(&mut Session::with_path(&model, path), &t, start(k)..start(k) + frames)).collect();
+        for threads in [1, 2] {
+            let mut batch = SessionBatch::with_path(&model, path, streams);
+            batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
+            let mut got = vec![Vec::new(); streams];
+            for f in 0..frames {
+                let inputs: Vec<_> = (0..streams).map(|k| frame_inputs(&t, start(k) + f)).collect();
+                let features: Vec<[f32; 90]> = inputs.iter().map(|i| i.0).collect();
+                let observed: Vec<[bool; 2]> = inputs.iter().map(|i| i.1).collect();
+                let outs = batch.step_features(&features, &observed).unwrap_or_else(|e| panic!("{e}"));
+                for (k, o) in outs.iter().enumerate() {
+                    got[k].extend_from_slice(&o.pose);
+                    got[k].extend_from_slice(&o.forecast.concat());
+                }
+            }
+            for k in 0..streams {
+                assert!(same_bits(&got[k], &alone[k]), "{path:?}, {threads} threads: stream {k} of the batch differs from the stream alone");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_batch_refuses_the_wrong_number_of_frames() {
+    let model = model();
+    let mut batch = SessionBatch::new(&model, 3);
+    let err = batch.step_features(&[[0.0; 90]; 2], &[[true; 2]; 2]).map(|_| ()).unwrap_err();
+    assert_eq!(err.to_string(), "a batch of 3 streams was given 2 frames");
+}
+
+#[test]
+fn bf16_weights_stay_close_to_f32_over_1200_frames() {
+    let (t, _) = fixture("nemo_ht_long.safetensors");
+    let model = model();
+    let bf16 = model.to_bf16();
+    let frames = t["input.features"].shape()[0];
+    let path = KernelPath::detect();
+    let full = run_long(&model, path, &t, frames);
+    let half = run_long(&bf16, path, &t, frames);
+    let (mut rot, mut root, mut forecast) = (0.0f32, 0.0f32, 0.0f32);
+    for (a, b) in full.chunks_exact(153).zip(half.chunks_exact(153)) {
+        let d = |r: std::ops::Range<usize>| r.map(|i| (a[i] - b[i]).abs()).fold(0.0f32, f32::max);
+        rot = rot.max(d(0..132));
+        root = root.max(d(132..135));
+        forecast = forecast.max(d(135..153));
+    }
+    println!("bf16 vs f32 weights over {frames} frames, max |Δ|: rot6d {rot:e}, root {root:e} m, forecast {forecast:e}");
+    // bf16 keeps 8 significant bits (relative rounding 2^-9 per weight): outputs move by
+    // about a percent of their range, not more.
+    assert!(rot < 0.05 && root < 0.02 && forecast < 0.05, "bf16 drifts from f32: rot6d {rot}, root {root}, forecast {forecast}");
+    // And bf16 is as deterministic as f32: same bits on every path.
+    let scalar = run_long(&bf16, KernelPath::Scalar, &t, 120);
+    assert!(same_bits(&scalar, &half[..scalar.len()]), "bf16: the portable path differs");
 }

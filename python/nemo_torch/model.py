@@ -114,6 +114,7 @@ class HmdNemo(nn.Module):
         self.encoder = Encoder()
         self.tamt = nn.ModuleList(Tamt() for _ in range(2))
         self.decoder = nn.Sequential(nn.Linear(INPUTS * HIDDEN, 512), nn.LeakyReLU(LEAKY), nn.Linear(512, JOINTS * 6 + 3))
+        init_decoder_at_identity(self.decoder[-1])
 
     # -- the pieces, batched over the five inputs -------------------------------------------------
 
@@ -207,6 +208,22 @@ class HmdNemo(nn.Module):
             tokens_out.append(tokens)
             forecasts.append(forecast)
         return torch.stack(tokens_out, 1), torch.stack(forecasts, 1)
+
+
+def init_decoder_at_identity(last: nn.Linear, weight_scale: float = 0.1):
+    """Start every joint at the identity rotation, its 6D columns of unit length.
+
+    With PyTorch's default init the 6D outputs start near zero, where Gram-Schmidt's
+    gradient grows as 1/|column|: the FK position and velocity losses then dominate the L1 on
+    rotations and can settle a joint on a flipped first column (the 1,000-step run of
+    session 1 did so for the left hip, left knee, spine2 and spine3: 140-167 degrees off while
+    the joint positions stayed right). Starting at unit columns keeps Gram-Schmidt well
+    conditioned from the first step.
+    """
+    with torch.no_grad():
+        last.weight.mul_(weight_scale)
+        last.bias.zero_()
+        last.bias[: JOINTS * 6].copy_(torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0, 0.0]).repeat(JOINTS))
 
 
 def substitute_hidden(emb: torch.Tensor, observed: torch.Tensor, pending: torch.Tensor) -> torch.Tensor:

@@ -115,3 +115,14 @@ def test_overfits_one_small_batch():
         decay.step()
     last = float(loss.detach())
     assert last < 0.02 * first, (first, last)
+
+
+def test_a_fresh_model_starts_every_joint_near_the_identity_with_unit_6d_columns():
+    # Why: near-zero 6D columns let the FK losses flip a joint's frame early in training (see
+    # init_decoder_at_identity); this fails if the decoder goes back to PyTorch's default init.
+    m = HmdNemo()
+    rot6d = m(torch.randn(4, 6, 5, 18), torch.ones(4, 6, 2, dtype=torch.bool))["rot6d"]
+    norms = torch.stack([rot6d[..., :3].norm(dim=-1), rot6d[..., 3:].norm(dim=-1)])
+    assert (norms - 1).abs().max() < 0.35
+    identity = torch.tensor([1.0, 0, 0, 0, 1, 0])
+    assert (rot6d - identity).abs().max() < 0.5

@@ -8,7 +8,7 @@ use std::path::Path;
 use super::{EMBED, ENCODER_LAYERS, FEATURES, FEED_FORWARD, FORECAST, HEADS, HIDDEN, INPUTS, OUTPUT};
 use crate::checkpoint::{CheckpointError, load_weights};
 use crate::nn::{EncoderLayer, EncoderScratch, GruCell, GruScratch, LEAKY_RELU_SLOPE, Linear, Scope, WeightError, WeightStore, leaky_relu_in_place};
-use crate::tensor::kernels::Path as KernelPath;
+use crate::tensor::compute::Compute;
 use crate::tensor::math::tanh;
 
 /// Feature groups of one input and the width of each group's embedding.
@@ -48,14 +48,30 @@ pub struct HmdNemo {
     decoder2: Linear,
 }
 
-/// The network's state between frames.
+/// The network's state for `n` streams between frames, input-major so each GRU's rows are
+/// contiguous.
 #[derive(Debug, Clone)]
-pub struct NetworkState {
-    pub(crate) started: bool,
-    /// [5 × 256]
+pub(crate) struct BatchState {
+    pub(crate) started: Vec<bool>,
+    /// [5, n, 256]
     pub(crate) hidden: Vec<f32>,
-    /// [2 × 128]: each hand's token for the next frame.
+    /// [2, n, 128]: each hand's token for the next frame.
     pub(crate) pending: Vec<f32>,
+}
+
+impl BatchState {
+    pub(crate) fn new(n: usize) -> Self {
+        Self { started: vec![false; n], hidden: vec![0.0; INPUTS * n * HIDDEN], pending: vec![0.0; 2 * n * EMBED] }
+    }
+
+    pub(crate) fn streams(&self) -> usize {
+        self.started.len()
+    }
+
+    /// Forget stream `i`'s past (its next frame starts it again).
+    pub(crate) fn reset(&mut self, i: usize) {
+        self.started[i] = false;
+    }
 }
 
 /// One frame's outputs.
@@ -66,6 +82,12 @@ pub struct NetworkOutput {
     pub pose: [f32; OUTPUT],
     /// Each hand's forecast rotation 6D + position for the next frame.
     pub forecast: [[f32; FORECAST]; 2],
+}
+
+impl Default for NetworkOutput {
+    fn default() -> Self {
+        Self { pose: [0.0; OUTPUT], forecast: [[0.0; FORECAST]; 2] }
+    }
 }
 
 /// Intermediates of one frame, for parity tests against the PyTorch fixtures.
@@ -79,28 +101,44 @@ pub struct Trace {
     pub next_token: Vec<f32>,
 }
 
-/// Working buffers, allocated once per session.
+/// Working buffers for `n` streams, allocated once.
 #[derive(Debug, Clone)]
 pub(crate) struct Scratch {
+    /// One feature group of every stream [n, ≤ 6] and its embedding [n, 32].
+    group_in: Vec<f32>,
+    group_out: Vec<f32>,
+    /// [5, n, 128]
     embedding: Vec<f32>,
+    /// [5, n, 128]: the GRUs' inputs, hidden hands substituted.
     x: Vec<f32>,
+    /// [n, 5, 256]
     tokens: Vec<f32>,
     gru: GruScratch,
     encoder: EncoderScratch,
+    /// [n, 512] each.
     wide: Vec<f32>,
     wide2: Vec<f32>,
+    wide3: Vec<f32>,
+    /// [n, 9] and [n, 135].
+    forecast: Vec<f32>,
+    pose: Vec<f32>,
 }
 
 impl Scratch {
-    pub(crate) fn new() -> Self {
+    pub(crate) fn new(n: usize) -> Self {
         Self {
-            embedding: vec![0.0; INPUTS * EMBED],
-            x: vec![0.0; INPUTS * EMBED],
-            tokens: vec![0.0; INPUTS * HIDDEN],
-            gru: GruScratch::new(HIDDEN),
-            encoder: EncoderScratch::new(INPUTS, HIDDEN, FEED_FORWARD),
-            wide: vec![0.0; 512],
-            wide2: vec![0.0; 512],
+            group_in: vec![0.0; n * 6],
+            group_out: vec![0.0; n * GROUP_WIDTH],
+            embedding: vec![0.0; INPUTS * n * EMBED],
+            x: vec![0.0; INPUTS * n * EMBED],
+            tokens: vec![0.0; n * INPUTS * HIDDEN],
+            gru: GruScratch::new(HIDDEN, n),
+            encoder: EncoderScratch::new(n, INPUTS, HIDDEN, FEED_FORWARD),
+            wide: vec![0.0; n * 512],
+            wide2: vec![0.0; n * 512],
+            wide3: vec![0.0; n * 512],
+            forecast: vec![0.0; n * FORECAST],
+            pose: vec![0.0; n * OUTPUT],
         }
     }
 }
@@ -151,10 +189,6 @@ impl HmdNemo {
         }
     }
 
-    pub(crate) fn initial_state() -> NetworkState {
-        NetworkState { started: false, hidden: vec![0.0; INPUTS * HIDDEN], pending: vec![0.0; 2 * EMBED] }
-    }
-
     /// Bytes of weights one frame reads.
     pub fn weight_bytes(&self) -> usize {
         self.embed.iter().flatten().map(Linear::weight_bytes).sum::<usize>()
@@ -165,56 +199,104 @@ impl HmdNemo {
             + self.decoder2.weight_bytes()
     }
 
-    /// One frame: features [5 × 18] and the hands' observed flags → outputs; `trace` records
-    /// intermediates when given.
-    pub(crate) fn step(
+    /// The same network with every matrix rounded to bf16 (biases, LayerNorm and learned
+    /// tokens stay f32): half the bytes per frame; error against f32 in BENCHMARKS.md.
+    pub fn to_bf16(&self) -> Self {
+        let bf = |l: &Linear| l.to_bf16();
+        Self {
+            embed: self.embed.iter().map(|g| std::array::from_fn(|k| bf(&g[k]))).collect(),
+            init_hidden: self.init_hidden.iter().map(bf).collect(),
+            gru: self.gru.iter().map(GruCell::to_bf16).collect(),
+            encoder: self.encoder.iter().map(EncoderLayer::to_bf16).collect(),
+            tamt: self
+                .tamt
+                .iter()
+                .map(|t| Tamt {
+                    base0: bf(&t.base0),
+                    base2: bf(&t.base2),
+                    to_token: bf(&t.to_token),
+                    forecaster0: bf(&t.forecaster0),
+                    forecaster2: bf(&t.forecaster2),
+                    initial_token: t.initial_token.clone(),
+                })
+                .collect(),
+            decoder0: bf(&self.decoder0),
+            decoder2: bf(&self.decoder2),
+        }
+    }
+
+    /// One frame of `n` streams at once: features [n][5 × 18] and each stream's observed
+    /// hands → `out[n]`. Stream i's result is bit for bit what it would be alone: batching
+    /// only changes how many dot products run side by side. `trace` records intermediates
+    /// (one stream only).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn step_batch(
         &self,
-        path: KernelPath,
-        features: &[f32; INPUTS * FEATURES],
-        observed: [bool; 2],
-        state: &mut NetworkState,
+        c: &Compute,
+        features: &[[f32; INPUTS * FEATURES]],
+        observed: &[[bool; 2]],
+        state: &mut BatchState,
         s: &mut Scratch,
-        out: &mut NetworkOutput,
+        out: &mut [NetworkOutput],
         mut trace: Option<&mut Trace>,
     ) {
-        // Embedding: four Linear + LeakyReLU per input, concatenated to 128.
+        let n = state.streams();
+        assert!(features.len() == n && observed.len() == n && out.len() == n, "step_batch: {n} streams");
+        // Embedding: four Linear + LeakyReLU per input, concatenated to 128, every stream at once.
         for (i, groups) in self.embed.iter().enumerate() {
-            let f = &features[i * FEATURES..(i + 1) * FEATURES];
             for (g, ((lo, hi), linear)) in GROUPS.iter().zip(groups).enumerate() {
-                let y = &mut s.embedding[i * EMBED + g * GROUP_WIDTH..][..GROUP_WIDTH];
-                linear.forward(path, &f[*lo..*hi], y);
+                let width = hi - lo;
+                for (b, f) in features.iter().enumerate() {
+                    s.group_in[b * width..][..width].copy_from_slice(&f[i * FEATURES + lo..i * FEATURES + hi]);
+                }
+                let y = &mut s.group_out[..n * GROUP_WIDTH];
+                linear.forward_tokens(c, &s.group_in[..n * width], n, y);
                 leaky_relu_in_place(y, LEAKY_RELU_SLOPE);
+                for b in 0..n {
+                    s.embedding[(i * n + b) * EMBED + g * GROUP_WIDTH..][..GROUP_WIDTH].copy_from_slice(&y[b * GROUP_WIDTH..][..GROUP_WIDTH]);
+                }
             }
         }
-        if !state.started {
+        for b in 0..n {
+            if state.started[b] {
+                continue;
+            }
             // Hidden states at t = 0 from the head embedding; learned tokens for hands missing now.
             for (i, l) in self.init_hidden.iter().enumerate() {
-                let h = &mut state.hidden[i * HIDDEN..(i + 1) * HIDDEN];
-                l.forward(path, &s.embedding[..EMBED], h);
+                let h = &mut state.hidden[(i * n + b) * HIDDEN..][..HIDDEN];
+                l.forward(c, &s.embedding[b * EMBED..][..EMBED], h);
                 h.iter_mut().for_each(|v| *v = tanh(*v));
             }
             for (k, t) in self.tamt.iter().enumerate() {
-                state.pending[k * EMBED..(k + 1) * EMBED].copy_from_slice(&t.initial_token);
+                state.pending[(k * n + b) * EMBED..][..EMBED].copy_from_slice(&t.initial_token);
             }
-            state.started = true;
+            state.started[b] = true;
             if let Some(t) = trace.as_deref_mut() {
                 t.initial_hidden = state.hidden.clone();
             }
         }
         s.x.copy_from_slice(&s.embedding);
-        for (hand, slots) in HAND_SLOTS.iter().enumerate() {
-            if !observed[hand] {
-                for slot in slots {
-                    s.x[slot * EMBED..(slot + 1) * EMBED].copy_from_slice(&state.pending[hand * EMBED..(hand + 1) * EMBED]);
+        for (b, seen) in observed.iter().enumerate() {
+            for (hand, slots) in HAND_SLOTS.iter().enumerate() {
+                if !seen[hand] {
+                    for slot in slots {
+                        s.x[(slot * n + b) * EMBED..][..EMBED].copy_from_slice(&state.pending[(hand * n + b) * EMBED..][..EMBED]);
+                    }
                 }
             }
         }
         for (i, cell) in self.gru.iter().enumerate() {
-            cell.step(path, &s.x[i * EMBED..(i + 1) * EMBED], &mut state.hidden[i * HIDDEN..(i + 1) * HIDDEN], &mut s.gru);
+            let x = &s.x[i * n * EMBED..][..n * EMBED];
+            cell.step(c, x, &mut state.hidden[i * n * HIDDEN..][..n * HIDDEN], n, &mut s.gru);
         }
-        s.tokens.copy_from_slice(&state.hidden);
+        // Tokens [n, 5, 256] from the input-major hidden states.
+        for b in 0..n {
+            for i in 0..INPUTS {
+                s.tokens[(b * INPUTS + i) * HIDDEN..][..HIDDEN].copy_from_slice(&state.hidden[(i * n + b) * HIDDEN..][..HIDDEN]);
+            }
+        }
         for layer in &self.encoder {
-            layer.forward_in_place(path, &mut s.tokens, INPUTS, &mut s.encoder);
+            layer.forward_in_place(c, &mut s.tokens, n, INPUTS, &mut s.encoder);
             if let Some(t) = trace.as_deref_mut() {
                 t.encoder_layers.push(s.tokens.clone());
             }
@@ -222,26 +304,35 @@ impl HmdNemo {
         // TAMT per hand: base MLP of [head, hand] tokens → next token and forecast.
         for (k, t) in self.tamt.iter().enumerate() {
             let hand = k + 1;
-            s.wide2[..HIDDEN].copy_from_slice(&s.tokens[..HIDDEN]);
-            s.wide2[HIDDEN..2 * HIDDEN].copy_from_slice(&s.tokens[hand * HIDDEN..(hand + 1) * HIDDEN]);
-            let base = &mut s.wide[..256];
-            t.base0.forward(path, &s.wide2[..2 * HIDDEN], base);
+            for b in 0..n {
+                let tok = &s.tokens[b * INPUTS * HIDDEN..][..INPUTS * HIDDEN];
+                s.wide2[b * 2 * HIDDEN..][..HIDDEN].copy_from_slice(&tok[..HIDDEN]);
+                s.wide2[b * 2 * HIDDEN + HIDDEN..][..HIDDEN].copy_from_slice(&tok[hand * HIDDEN..][..HIDDEN]);
+            }
+            let base = &mut s.wide[..n * 256];
+            t.base0.forward_tokens(c, &s.wide2[..n * 2 * HIDDEN], n, base);
             leaky_relu_in_place(base, LEAKY_RELU_SLOPE);
-            let mut b2 = [0.0f32; 256];
-            t.base2.forward(path, base, &mut b2);
-            leaky_relu_in_place(&mut b2, LEAKY_RELU_SLOPE);
-            let pending = &mut state.pending[k * EMBED..(k + 1) * EMBED];
-            t.to_token.forward(path, &b2, pending);
+            let b2 = &mut s.wide3[..n * 256];
+            t.base2.forward_tokens(c, base, n, b2);
+            leaky_relu_in_place(b2, LEAKY_RELU_SLOPE);
+            let pending = &mut state.pending[k * n * EMBED..][..n * EMBED];
+            t.to_token.forward_tokens(c, b2, n, pending);
             leaky_relu_in_place(pending, LEAKY_RELU_SLOPE);
-            let f = &mut s.wide[..256];
-            t.forecaster0.forward(path, &b2, f);
+            let f = &mut s.wide[..n * 256];
+            t.forecaster0.forward_tokens(c, b2, n, f);
             leaky_relu_in_place(f, LEAKY_RELU_SLOPE);
-            t.forecaster2.forward(path, f, &mut out.forecast[k]);
+            t.forecaster2.forward_tokens(c, f, n, &mut s.forecast[..n * FORECAST]);
+            for (b, o) in out.iter_mut().enumerate() {
+                o.forecast[k].copy_from_slice(&s.forecast[b * FORECAST..][..FORECAST]);
+            }
         }
-        let d = &mut s.wide[..512];
-        self.decoder0.forward(path, &s.tokens, d);
+        let d = &mut s.wide[..n * 512];
+        self.decoder0.forward_tokens(c, &s.tokens, n, d);
         leaky_relu_in_place(d, LEAKY_RELU_SLOPE);
-        self.decoder2.forward(path, d, &mut out.pose);
+        self.decoder2.forward_tokens(c, d, n, &mut s.pose[..n * OUTPUT]);
+        for (b, o) in out.iter_mut().enumerate() {
+            o.pose.copy_from_slice(&s.pose[b * OUTPUT..][..OUTPUT]);
+        }
         if let Some(t) = trace {
             t.embedding = s.embedding.clone();
             t.gru_input = s.x.clone();

@@ -4,12 +4,16 @@
 
 use glam::{Quat, Vec3};
 
-use super::network::{NetworkState, Scratch};
-use super::{HmdNemo, NetworkOutput, Trace, FORECAST, OUTPUT};
+use std::sync::Arc;
+
+use super::network::{BatchState, Scratch};
+use super::{HmdNemo, NetworkOutput, OUTPUT, Trace};
 use crate::fk::forward_kinematics;
 use crate::headset::{HmdFrame, Pose6, SignalEncoder};
 use crate::rotation::{Rot6d, rot6d_to_quat};
 use crate::skeleton::{JOINT_COUNT, Skeleton};
+use crate::headset::EncodedFrame;
+use crate::tensor::compute::Compute;
 use crate::tensor::kernels::Path;
 
 /// The body for one frame, in the stage (world) frame.
@@ -41,11 +45,10 @@ pub enum UserHeight {
 /// Frames over which `UserHeight::Estimate` looks for the standing headset height.
 pub const HEIGHT_ESTIMATE_FRAMES: usize = 60;
 
-/// One avatar's stream.
+/// One stream's signal side: its user's height, the encoder of the headset signal, and the
+/// skeleton the body is posed on.
 #[derive(Debug, Clone)]
-pub struct Session<'m> {
-    model: &'m HmdNemo,
-    path: Path,
+struct Stream {
     height: UserHeight,
     /// User height / neutral height, and the frames seen for the estimate.
     scale: f32,
@@ -53,32 +56,19 @@ pub struct Session<'m> {
     neutral: Skeleton,
     skeleton: Skeleton,
     encoder: SignalEncoder,
-    state: NetworkState,
-    scratch: Scratch,
-    output: NetworkOutput,
     pose: BodyPose,
 }
 
-impl<'m> Session<'m> {
-    pub fn new(model: &'m HmdNemo) -> Self {
-        Self::with_path(model, Path::detect())
-    }
-
-    /// A session on a given kernel path (tests compare paths; engines use `new`).
-    pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
+impl Stream {
+    fn new() -> Self {
         let skeleton = Skeleton::neutral();
         let rest = crate::motion::Pose::rest(&skeleton);
         Self {
-            model,
-            path,
             height: UserHeight::Neutral,
             scale: 1.0,
             estimate_frames: 0,
             neutral: skeleton.clone(),
             encoder: SignalEncoder::new(crate::dataset::CANONICAL_FPS),
-            state: HmdNemo::initial_state(),
-            scratch: Scratch::new(),
-            output: NetworkOutput { pose: [0.0; OUTPUT], forecast: [[0.0; FORECAST]; 2] },
             pose: BodyPose {
                 local_rotations: rest.local_rotations,
                 root_m: rest.root_m,
@@ -89,8 +79,7 @@ impl<'m> Session<'m> {
         }
     }
 
-    /// Set the user's height (takes effect at once; `reset` keeps it).
-    pub fn set_user_height(&mut self, height: UserHeight) {
+    fn set_user_height(&mut self, height: UserHeight) {
         self.height = height;
         self.estimate_frames = 0;
         self.set_scale(match height {
@@ -99,28 +88,22 @@ impl<'m> Session<'m> {
         });
     }
 
-    /// The scale in use: user height / 1.745 m.
-    pub fn user_scale(&self) -> f32 {
-        self.scale
-    }
-
     fn set_scale(&mut self, scale: f32) {
         self.scale = scale;
         self.skeleton = self.neutral.scaled(scale);
     }
 
-    /// Start a new stream (a new user, a teleport): forget the past.
-    pub fn reset(&mut self) {
+    fn reset(&mut self) {
         self.encoder.reset();
-        self.state = HmdNemo::initial_state();
         if self.height == UserHeight::Estimate {
             self.estimate_frames = 0;
             self.set_scale(1.0);
         }
     }
 
-    /// One 60 Hz frame of headset data → the body.
-    pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
+    /// The frame onto the canonical body, encoded; and the heading frame (scaled back to
+    /// the user) to pose the output in.
+    fn encode(&mut self, frame: &HmdFrame) -> (EncodedFrame, Pose6) {
         if self.height == UserHeight::Estimate && self.estimate_frames < HEIGHT_ESTIMATE_FRAMES {
             let eyes = self.neutral.rest_positions_m()[crate::skeleton::joint::HEAD].y + crate::headset::EYES_FROM_HEAD_JOINT_M.y;
             let height = frame.head.position_m.y / (eyes / self.neutral.height_m());
@@ -136,18 +119,200 @@ impl<'m> Session<'m> {
         let scaled = |p: Pose6| Pose6 { rotation: p.rotation, position_m: p.position_m * inv };
         let canonical = HmdFrame { head: scaled(frame.head), left_hand: frame.left_hand.map(scaled), right_hand: frame.right_hand.map(scaled) };
         let encoded = self.encoder.encode(&canonical);
-        self.model.step(self.path, &encoded.features, encoded.observed, &mut self.state, &mut self.scratch, &mut self.output, None);
         // Back onto the user: positions scale with the body.
         let heading = Pose6 { rotation: encoded.heading.rotation, position_m: encoded.heading.position_m * self.scale };
-        self.pose = body_pose_from_output(&self.output, &heading, &self.skeleton, self.scale);
-        &self.pose
+        (encoded, heading)
+    }
+}
+
+/// The network side of one or many streams: weights, kernels, threads, state, buffers.
+#[derive(Debug, Clone)]
+struct Engine<'m> {
+    model: &'m HmdNemo,
+    compute: Compute,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    state: BatchState,
+    scratch: Scratch,
+    outputs: Vec<NetworkOutput>,
+}
+
+impl<'m> Engine<'m> {
+    fn new(model: &'m HmdNemo, path: Path, streams: usize) -> Self {
+        Self {
+            model,
+            compute: Compute::serial(path),
+            pool: None,
+            state: BatchState::new(streams),
+            scratch: Scratch::new(streams),
+            outputs: vec![NetworkOutput::default(); streams],
+        }
+    }
+
+    fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+        let threads = threads.max(1);
+        self.pool = if threads == 1 { None } else { Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)) };
+        self.compute = Compute::new(self.compute.path, threads);
+        Ok(())
+    }
+
+    fn run(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]], trace: Option<&mut Trace>) {
+        let Self { model, compute, pool, state, scratch, outputs } = self;
+        let go = || model.step_batch(compute, features, observed, state, scratch, outputs, trace);
+        match pool {
+            Some(p) => p.install(go),
+            None => go(),
+        }
+    }
+}
+
+/// One avatar's stream.
+#[derive(Debug, Clone)]
+pub struct Session<'m> {
+    engine: Engine<'m>,
+    stream: Stream,
+}
+
+impl<'m> Session<'m> {
+    pub fn new(model: &'m HmdNemo) -> Self {
+        Self::with_path(model, Path::detect())
+    }
+
+    /// A session on a given kernel path (tests compare paths; engines use `new`).
+    pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
+        Self { engine: Engine::new(model, path, 1), stream: Stream::new() }
+    }
+
+    /// Split each frame's products over `threads` threads (a pool of its own; 1, the
+    /// default, runs on the caller's thread). Results are the same bits at any count.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+        self.engine.set_threads(threads)
+    }
+
+    /// Set the user's height (takes effect at once; `reset` keeps it).
+    pub fn set_user_height(&mut self, height: UserHeight) {
+        self.stream.set_user_height(height);
+    }
+
+    /// The scale in use: user height / 1.745 m.
+    pub fn user_scale(&self) -> f32 {
+        self.stream.scale
+    }
+
+    /// Start a new stream (a new user, a teleport): forget the past.
+    pub fn reset(&mut self) {
+        self.stream.reset();
+        self.engine.state.reset(0);
+    }
+
+    /// One 60 Hz frame of headset data → the body.
+    pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
+        let (encoded, heading) = self.stream.encode(frame);
+        self.engine.run(&[encoded.features], &[encoded.observed], None);
+        self.stream.pose = body_pose_from_output(&self.engine.outputs[0], &heading, &self.stream.skeleton, self.stream.scale);
+        &self.stream.pose
     }
 
     /// One frame from already-encoded features (what `nemo prepare` writes), with its
     /// intermediates when `trace` is given: the parity tests' entry point.
     pub fn step_features(&mut self, features: &[f32; 90], observed: [bool; 2], trace: Option<&mut Trace>) -> &NetworkOutput {
-        self.model.step(self.path, features, observed, &mut self.state, &mut self.scratch, &mut self.output, trace);
-        &self.output
+        self.engine.run(std::slice::from_ref(features), &[observed], trace);
+        &self.engine.outputs[0]
+    }
+}
+
+/// A frame count that does not match the batch.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("a batch of {streams} streams was given {given} frames")]
+pub struct BatchSizeError {
+    pub streams: usize,
+    pub given: usize,
+}
+
+/// Many avatars stepped together (a crowd in a game): one frame of every stream per call.
+/// Each weight row is read once for all of them, so throughput grows with the batch; each
+/// stream's result is bit for bit what its own [`Session`] would give.
+#[derive(Debug, Clone)]
+pub struct SessionBatch<'m> {
+    engine: Engine<'m>,
+    streams: Vec<Stream>,
+    encoded: Vec<[f32; 90]>,
+    observed: Vec<[bool; 2]>,
+    headings: Vec<Pose6>,
+    poses: Vec<BodyPose>,
+}
+
+impl<'m> SessionBatch<'m> {
+    pub fn new(model: &'m HmdNemo, streams: usize) -> Self {
+        Self::with_path(model, Path::detect(), streams)
+    }
+
+    pub fn with_path(model: &'m HmdNemo, path: Path, streams: usize) -> Self {
+        let stream = Stream::new();
+        Self {
+            engine: Engine::new(model, path, streams),
+            poses: vec![stream.pose; streams],
+            streams: vec![stream; streams],
+            encoded: vec![[0.0; 90]; streams],
+            observed: vec![[false; 2]; streams],
+            headings: vec![Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; streams],
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.streams.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.streams.is_empty()
+    }
+
+    /// As [`Session::set_threads`], for the whole batch.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+        self.engine.set_threads(threads)
+    }
+
+    /// Stream `i`'s user height (`i` out of range: nothing happens).
+    pub fn set_user_height(&mut self, i: usize, height: UserHeight) {
+        if let Some(s) = self.streams.get_mut(i) {
+            s.set_user_height(height);
+        }
+    }
+
+    /// Start stream `i` over (`i` out of range: nothing happens).
+    pub fn reset(&mut self, i: usize) {
+        if let Some(s) = self.streams.get_mut(i) {
+            s.reset();
+            self.engine.state.reset(i);
+        }
+    }
+
+    /// One 60 Hz frame of every stream, `frames[i]` for stream i → every body.
+    pub fn step(&mut self, frames: &[HmdFrame]) -> Result<&[BodyPose], BatchSizeError> {
+        self.check(frames.len())?;
+        for (i, (stream, frame)) in self.streams.iter_mut().zip(frames).enumerate() {
+            let (encoded, heading) = stream.encode(frame);
+            self.encoded[i] = encoded.features;
+            self.observed[i] = encoded.observed;
+            self.headings[i] = heading;
+        }
+        self.engine.run(&self.encoded, &self.observed, None);
+        for (i, stream) in self.streams.iter_mut().enumerate() {
+            stream.pose = body_pose_from_output(&self.engine.outputs[i], &self.headings[i], &stream.skeleton, stream.scale);
+            self.poses[i] = stream.pose;
+        }
+        Ok(&self.poses)
+    }
+
+    /// Already-encoded features of every stream → the network's outputs.
+    pub fn step_features(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]]) -> Result<&[NetworkOutput], BatchSizeError> {
+        self.check(features.len())?;
+        self.check(observed.len())?;
+        self.engine.run(features, observed, None);
+        Ok(&self.engine.outputs)
+    }
+
+    fn check(&self, given: usize) -> Result<(), BatchSizeError> {
+        if given == self.streams.len() { Ok(()) } else { Err(BatchSizeError { streams: self.streams.len(), given }) }
     }
 }
 

@@ -3,7 +3,8 @@
 //! `in_proj_bias` [3·d], then `out_proj` (an `nn.Linear`). No masks, no dropout.
 
 use super::{Linear, Scope};
-use crate::tensor::kernels::{Path, dot_on};
+use crate::tensor::compute::Compute;
+use crate::tensor::kernels::dot_on;
 use crate::tensor::math::exp;
 
 #[derive(Debug, Clone)]
@@ -14,7 +15,7 @@ pub struct MultiheadAttention {
     d: usize,
 }
 
-/// Buffers for `tokens` tokens of width d.
+/// Buffers for `sequences` sequences of `tokens` tokens of width d.
 #[derive(Debug, Clone)]
 pub struct AttentionScratch {
     qkv: Vec<f32>,
@@ -23,8 +24,8 @@ pub struct AttentionScratch {
 }
 
 impl AttentionScratch {
-    pub fn new(tokens: usize, d: usize) -> Self {
-        Self { qkv: vec![0.0; tokens * 3 * d], mixed: vec![0.0; tokens * d], scores: vec![0.0; tokens] }
+    pub fn new(sequences: usize, tokens: usize, d: usize) -> Self {
+        Self { qkv: vec![0.0; sequences * tokens * 3 * d], mixed: vec![0.0; sequences * tokens * d], scores: vec![0.0; tokens] }
     }
 }
 
@@ -34,38 +35,44 @@ impl MultiheadAttention {
         Self { in_proj, out_proj: Linear::load(&scope.pp("out_proj"), d, d), heads, d }
     }
 
-    /// x [tokens, d] → y [tokens, d].
-    pub fn forward(&self, path: Path, x: &[f32], tokens: usize, y: &mut [f32], s: &mut AttentionScratch) {
+    /// x [sequences, tokens, d] → y [sequences, tokens, d]; each sequence attends to itself.
+    pub fn forward(&self, c: &Compute, x: &[f32], sequences: usize, tokens: usize, y: &mut [f32], s: &mut AttentionScratch) {
         let (d, hd) = (self.d, self.d / self.heads);
         let scale = 1.0 / (hd as f32).sqrt();
-        self.in_proj.forward_tokens(path, x, tokens, &mut s.qkv);
-        let qkv = &s.qkv;
-        let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
-        for h in 0..self.heads {
-            for i in 0..tokens {
-                // Softmax over the keys, max-subtracted.
-                let mut max = f32::NEG_INFINITY;
-                for j in 0..tokens {
-                    let v = dot_on(path, at(i, 0, h), at(j, 1, h)) * scale;
-                    s.scores[j] = v;
-                    max = max.max(v);
-                }
-                let mut sum = 0.0;
-                for v in &mut s.scores[..tokens] {
-                    *v = exp(*v - max);
-                    sum += *v;
-                }
-                let out = &mut s.mixed[i * d + h * hd..][..hd];
-                out.fill(0.0);
-                for j in 0..tokens {
-                    let p = s.scores[j] / sum;
-                    for (o, v) in out.iter_mut().zip(at(j, 2, h)) {
-                        *o += p * v;
+        let rows = sequences * tokens;
+        self.in_proj.forward_tokens(c, x, rows, &mut s.qkv[..rows * 3 * d]);
+        for (qkv, mixed) in s.qkv[..rows * 3 * d].chunks_exact(tokens * 3 * d).zip(s.mixed.chunks_exact_mut(tokens * d)) {
+            let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
+            for h in 0..self.heads {
+                for i in 0..tokens {
+                    // Softmax over the keys, max-subtracted.
+                    let mut max = f32::NEG_INFINITY;
+                    for j in 0..tokens {
+                        let v = dot_on(c.path, at(i, 0, h), at(j, 1, h)) * scale;
+                        s.scores[j] = v;
+                        max = max.max(v);
+                    }
+                    let mut sum = 0.0;
+                    for v in &mut s.scores[..tokens] {
+                        *v = exp(*v - max);
+                        sum += *v;
+                    }
+                    let out = &mut mixed[i * d + h * hd..][..hd];
+                    out.fill(0.0);
+                    for j in 0..tokens {
+                        let p = s.scores[j] / sum;
+                        for (o, v) in out.iter_mut().zip(at(j, 2, h)) {
+                            *o += p * v;
+                        }
                     }
                 }
             }
         }
-        self.out_proj.forward_tokens(path, &s.mixed, tokens, y);
+        self.out_proj.forward_tokens(c, &s.mixed[..rows * d], rows, y);
+    }
+
+    pub fn to_bf16(&self) -> Self {
+        Self { in_proj: self.in_proj.to_bf16(), out_proj: self.out_proj.to_bf16(), heads: self.heads, d: self.d }
     }
 
     pub fn weight_bytes(&self) -> usize {

@@ -3,7 +3,7 @@
 //! Tensor names as PyTorch's: `self_attn.*`, `linear1`, `linear2`, `norm1`, `norm2`.
 
 use super::{AttentionScratch, LayerNorm, Linear, MultiheadAttention, Scope, relu_in_place};
-use crate::tensor::kernels::Path;
+use crate::tensor::compute::Compute;
 
 #[derive(Debug, Clone)]
 pub struct EncoderLayer {
@@ -22,8 +22,9 @@ pub struct EncoderScratch {
 }
 
 impl EncoderScratch {
-    pub fn new(tokens: usize, d: usize, ff: usize) -> Self {
-        Self { attention: AttentionScratch::new(tokens, d), branch: vec![0.0; tokens * d], hidden: vec![0.0; tokens * ff] }
+    pub fn new(sequences: usize, tokens: usize, d: usize, ff: usize) -> Self {
+        let rows = sequences * tokens;
+        Self { attention: AttentionScratch::new(sequences, tokens, d), branch: vec![0.0; rows * d], hidden: vec![0.0; rows * ff] }
     }
 }
 
@@ -38,16 +39,29 @@ impl EncoderLayer {
         }
     }
 
-    /// x [tokens, d], in place.
-    pub fn forward_in_place(&self, path: Path, x: &mut [f32], tokens: usize, s: &mut EncoderScratch) {
-        self.self_attn.forward(path, x, tokens, &mut s.branch, &mut s.attention);
-        add_in_place(x, &s.branch);
-        self.norm1.forward_in_place(path, x);
-        self.linear1.forward_tokens(path, x, tokens, &mut s.hidden);
-        relu_in_place(&mut s.hidden);
-        self.linear2.forward_tokens(path, &s.hidden, tokens, &mut s.branch);
-        add_in_place(x, &s.branch);
-        self.norm2.forward_in_place(path, x);
+    /// x [sequences, tokens, d], in place.
+    pub fn forward_in_place(&self, c: &Compute, x: &mut [f32], sequences: usize, tokens: usize, s: &mut EncoderScratch) {
+        let rows = sequences * tokens;
+        let (d, ff) = (self.linear2.outputs(), self.linear1.outputs());
+        let (branch, hidden) = (&mut s.branch[..rows * d], &mut s.hidden[..rows * ff]);
+        self.self_attn.forward(c, x, sequences, tokens, branch, &mut s.attention);
+        add_in_place(x, branch);
+        self.norm1.forward_in_place(c.path, x);
+        self.linear1.forward_tokens(c, x, rows, hidden);
+        relu_in_place(hidden);
+        self.linear2.forward_tokens(c, hidden, rows, branch);
+        add_in_place(x, branch);
+        self.norm2.forward_in_place(c.path, x);
+    }
+
+    pub fn to_bf16(&self) -> Self {
+        Self {
+            self_attn: self.self_attn.to_bf16(),
+            linear1: self.linear1.to_bf16(),
+            linear2: self.linear2.to_bf16(),
+            norm1: self.norm1.clone(),
+            norm2: self.norm2.clone(),
+        }
     }
 
     pub fn weight_bytes(&self) -> usize {

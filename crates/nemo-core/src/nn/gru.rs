@@ -4,7 +4,7 @@
 //! `h' = (1 − z) ⊙ n + z ⊙ h`.
 
 use super::{Linear, Scope};
-use crate::tensor::kernels::Path;
+use crate::tensor::compute::Compute;
 use crate::tensor::math::{sigmoid, tanh};
 
 #[derive(Debug, Clone)]
@@ -14,7 +14,7 @@ pub struct GruCell {
     hidden: usize,
 }
 
-/// Buffers for one step: the two gate pre-activations [3·hidden].
+/// Buffers for one step of up to `batch` rows: the two gate pre-activations [batch, 3·hidden].
 #[derive(Debug, Clone)]
 pub struct GruScratch {
     gi: Vec<f32>,
@@ -22,8 +22,8 @@ pub struct GruScratch {
 }
 
 impl GruScratch {
-    pub fn new(hidden: usize) -> Self {
-        Self { gi: vec![0.0; 3 * hidden], gh: vec![0.0; 3 * hidden] }
+    pub fn new(hidden: usize, batch: usize) -> Self {
+        Self { gi: vec![0.0; batch * 3 * hidden], gh: vec![0.0; batch * 3 * hidden] }
     }
 }
 
@@ -43,17 +43,25 @@ impl GruCell {
         self.hidden
     }
 
-    /// h ← GRU(x, h).
-    pub fn step(&self, path: Path, x: &[f32], h: &mut [f32], s: &mut GruScratch) {
+    /// h ← GRU(x, h) for `rows` rows: x [rows, input], h [rows, hidden].
+    pub fn step(&self, c: &Compute, x: &[f32], h: &mut [f32], rows: usize, s: &mut GruScratch) {
         let n = self.hidden;
-        self.ih.forward(path, x, &mut s.gi);
-        self.hh.forward(path, h, &mut s.gh);
-        for k in 0..n {
-            let r = sigmoid(s.gi[k] + s.gh[k]);
-            let z = sigmoid(s.gi[n + k] + s.gh[n + k]);
-            let cand = tanh(s.gi[2 * n + k] + r * s.gh[2 * n + k]);
-            h[k] = (1.0 - z) * cand + z * h[k];
+        let (gi, gh) = (&mut s.gi[..rows * 3 * n], &mut s.gh[..rows * 3 * n]);
+        self.ih.forward_tokens(c, x, rows, gi);
+        self.hh.forward_tokens(c, h, rows, gh);
+        for ((h, gi), gh) in h.chunks_exact_mut(n).zip(gi.chunks_exact(3 * n)).zip(gh.chunks_exact(3 * n)) {
+            for k in 0..n {
+                let r = sigmoid(gi[k] + gh[k]);
+                let z = sigmoid(gi[n + k] + gh[n + k]);
+                let cand = tanh(gi[2 * n + k] + r * gh[2 * n + k]);
+                h[k] = (1.0 - z) * cand + z * h[k];
+            }
         }
+    }
+
+    /// The same cell with bf16 weights.
+    pub fn to_bf16(&self) -> Self {
+        Self { ih: self.ih.to_bf16(), hh: self.hh.to_bf16(), hidden: self.hidden }
     }
 
     pub fn weight_bytes(&self) -> usize {

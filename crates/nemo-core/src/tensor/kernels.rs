@@ -5,15 +5,18 @@
 //! 0, 1, … in order); the lanes are then summed by a fixed tree (8 pairs, 4, 2, 1). The scalar
 //! path does exactly that with `f32::mul_add`; AVX2 keeps the 16 lanes in two registers and
 //! AVX-512 in one, and FMA rounds once like `mul_add`, so every path gives the same bits.
-//! Blocking several rows or tokens together, or splitting rows over threads, never changes a
-//! single dot product's order.
+//! Blocking several rows or tokens together (`matmul.rs`), or splitting rows or tokens over
+//! threads (`compute.rs`), never changes a single dot product's order.
 
 // SIMD intrinsics are `unsafe` in Rust; they are confined to this module, each call sits
 // behind a run-time feature check (see `Path::detect`), and all memory access is through
 // bounds-checked slices split before the loop.
 #![allow(unsafe_code)]
 
+use std::ops::Range;
 use std::sync::OnceLock;
+
+use super::matmul::Out;
 
 pub const LANES: usize = 16;
 
@@ -65,8 +68,9 @@ impl Path {
     }
 }
 
+/// The fixed tree over 16 lanes: (i, i+8), then (i, i+4), (i, i+2), (i, i+1).
 #[inline]
-fn reduce(acc: &[f32; LANES]) -> f32 {
+pub(crate) fn reduce(acc: &[f32; LANES]) -> f32 {
     let mut a = *acc;
     let mut width = LANES / 2;
     while width > 0 {
@@ -154,25 +158,59 @@ pub fn dot_on(path: Path, a: &[f32], b: &[f32]) -> f32 {
 
 /// `y[o] = bias[o] + W[o, :] · x` for W row-major [out, in] (PyTorch's `nn.Linear` layout).
 pub fn matvec_on(path: Path, w: &[f32], bias: Option<&[f32]>, x: &[f32], y: &mut [f32]) {
-    let inputs = x.len();
-    assert_eq!(w.len(), inputs * y.len(), "matvec: weight is not [out, in]");
-    for (o, row) in w.chunks_exact(inputs).enumerate() {
-        y[o] = dot_on(path, row, x) + bias.map_or(0.0, |b| b[o]);
-    }
+    assert_eq!(w.len(), x.len() * y.len(), "matvec: weight is not [out, in]");
+    matmul_nt_on(path, w, bias, x, 1, y);
 }
 
-/// `Y[t, o] = bias[o] + W[o, :] · X[t, :]` for `tokens` rows of X: each weight row is read once
-/// for all tokens while it is in cache.
+/// `Y[t, o] = bias[o] + W[o, :] · X[t, :]` for `tokens` rows of X, register-tiled
+/// (`matmul.rs`): each output is the same dot product `dot_on` computes.
 pub fn matmul_nt_on(path: Path, w: &[f32], bias: Option<&[f32]>, x: &[f32], tokens: usize, y: &mut [f32]) {
     let inputs = x.len() / tokens.max(1);
     let outputs = w.len() / inputs.max(1);
     assert_eq!(x.len(), tokens * inputs, "matmul: input is not [tokens, in]");
     assert_eq!(y.len(), tokens * outputs, "matmul: output is not [tokens, out]");
-    for (o, row) in w.chunks_exact(inputs).enumerate() {
-        let b = bias.map_or(0.0, |b| b[o]);
-        for t in 0..tokens {
-            y[t * outputs + o] = dot_on(path, row, &x[t * inputs..(t + 1) * inputs]) + b;
+    matmul_rows_on(path, Weights::F32(w), bias, inputs, x, tokens, 0..outputs, &mut Out { y, token_stride: outputs, first_row: 0 });
+}
+
+/// A weight matrix as stored: f32, or bf16 (each value the upper 16 bits of an f32; the
+/// products still run in f32).
+#[derive(Debug, Clone, Copy)]
+pub enum Weights<'a> {
+    F32(&'a [f32]),
+    Bf16(&'a [u16]),
+}
+
+impl Weights<'_> {
+    pub fn len(&self) -> usize {
+        match self {
+            Weights::F32(w) => w.len(),
+            Weights::Bf16(w) => w.len(),
         }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Rows `rows` of `X Wᵀ + b` for every token, written through `out`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn matmul_rows_on(path: Path, w: Weights, bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
+    use super::matmul::matmul_scalar;
+    #[cfg(target_arch = "x86_64")]
+    use super::matmul::{matmul_avx2, matmul_avx512};
+    match (path, w) {
+        (Path::Scalar, Weights::F32(w)) => matmul_scalar(w, bias, inputs, x, tokens, rows, out),
+        (Path::Scalar, Weights::Bf16(w)) => matmul_scalar(w, bias, inputs, x, tokens, rows, out),
+        // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
+        #[cfg(target_arch = "x86_64")]
+        (Path::Avx2Fma, Weights::F32(w)) => unsafe { matmul_avx2(w, bias, inputs, x, tokens, rows, out) },
+        #[cfg(target_arch = "x86_64")]
+        (Path::Avx2Fma, Weights::Bf16(w)) => unsafe { matmul_avx2(w, bias, inputs, x, tokens, rows, out) },
+        #[cfg(target_arch = "x86_64")]
+        (Path::Avx512, Weights::F32(w)) => unsafe { matmul_avx512(w, bias, inputs, x, tokens, rows, out) },
+        #[cfg(target_arch = "x86_64")]
+        (Path::Avx512, Weights::Bf16(w)) => unsafe { matmul_avx512(w, bias, inputs, x, tokens, rows, out) },
     }
 }
 
@@ -201,6 +239,63 @@ mod tests {
             }
             let exact: f64 = a.iter().zip(&b).map(|(x, y)| f64::from(*x) * f64::from(*y)).sum();
             assert!((f64::from(want) - exact).abs() < 1e-4 * (1.0 + exact.abs()), "n = {n}");
+        }
+    }
+
+    /// Every output of the tiled product is exactly `dot_on(Scalar) + bias`: all tile shapes
+    /// (full tiles, leftover rows and tokens), input lengths with and without a tail, every
+    /// path.
+    #[test]
+    fn tiled_products_are_the_scalar_dot_products() {
+        for inputs in [3, 6, 16, 17, 40, 128, 256] {
+            for (outputs, tokens) in [(1, 1), (7, 3), (16, 1), (17, 5), (33, 4), (48, 9), (135, 2), (64, 13)] {
+                let (w, x, bias) = (data(outputs * inputs, 7), data(tokens * inputs, 8), data(outputs, 9));
+                for path in Path::available() {
+                    let mut y = vec![f32::NAN; tokens * outputs];
+                    matmul_nt_on(path, &w, Some(&bias), &x, tokens, &mut y);
+                    for t in 0..tokens {
+                        for o in 0..outputs {
+                            let want = dot_on(Path::Scalar, &w[o * inputs..][..inputs], &x[t * inputs..][..inputs]) + bias[o];
+                            assert_eq!(y[t * outputs + o].to_bits(), want.to_bits(), "{path:?} in {inputs} out {outputs} tokens {tokens} at ({t}, {o})");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// bf16 weights give exactly the f32 product of the widened weights.
+    #[test]
+    fn bf16_weights_are_the_widened_f32_weights() {
+        let (inputs, outputs, tokens) = (40, 37, 6);
+        let bf16: Vec<u16> = data(outputs * inputs, 10).iter().map(|v| (v.to_bits() >> 16) as u16).collect();
+        let widened: Vec<f32> = bf16.iter().map(|b| f32::from_bits(u32::from(*b) << 16)).collect();
+        let x = data(tokens * inputs, 11);
+        let mut want = vec![0.0; tokens * outputs];
+        matmul_nt_on(Path::Scalar, &widened, None, &x, tokens, &mut want);
+        for path in Path::available() {
+            let mut y = vec![0.0; tokens * outputs];
+            matmul_rows_on(path, Weights::Bf16(&bf16), None, inputs, &x, tokens, 0..outputs, &mut Out { y: &mut y, token_stride: outputs, first_row: 0 });
+            assert_eq!(y, want, "{path:?}");
+        }
+    }
+
+    /// 1, 2, 3 and 4 threads, splitting rows (few tokens) or tokens (many): the same bits.
+    #[test]
+    fn any_thread_count_gives_the_same_bits() {
+        use super::super::compute::Compute;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().expect("a thread pool");
+        for (inputs, outputs, tokens) in [(256, 768, 1), (256, 512, 5), (128, 768, 64), (512, 135, 3), (1280, 512, 33)] {
+            let (w, x, bias) = (data(outputs * inputs, 12), data(tokens * inputs, 13), data(outputs, 14));
+            for path in Path::available() {
+                let mut want = vec![0.0; tokens * outputs];
+                Compute::serial(path).linear(Weights::F32(&w), Some(&bias), &x, tokens, &mut want);
+                for threads in 2..=4 {
+                    let mut y = vec![f32::NAN; tokens * outputs];
+                    pool.install(|| Compute::new(path, threads).linear(Weights::F32(&w), Some(&bias), &x, tokens, &mut y));
+                    assert_eq!(y, want, "{path:?}, {threads} threads, [{tokens}, {inputs}] x [{outputs}, {inputs}]");
+                }
+            }
         }
     }
 

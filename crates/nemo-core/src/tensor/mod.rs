@@ -6,8 +6,11 @@
 //! (`math.rs`) are nemo's own, so the same input gives the same bits on every CPU, SIMD path
 //! and thread count.
 
+pub mod compute;
 pub mod kernels;
+mod matmul;
 pub mod math;
+mod simd;
 
 /// A contiguous, row-major f32 tensor.
 #[derive(Debug, Clone, PartialEq)]

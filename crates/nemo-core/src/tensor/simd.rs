@@ -1,0 +1,220 @@
+//! Sixteen f32 lanes on each instruction set, behind one trait, so the tiled products in
+//! `matmul.rs` are written once and compiled once per path.
+//!
+//! Every implementation computes the same thing lane by lane: `fma` is a fused multiply-add
+//! (one rounding) and `reduce16` sums each of sixteen accumulators by the same fixed tree as
+//! [`super::kernels::reduce`] (lane i + lane i+8, then +4, +2, +1). Float addition is
+//! commutative, so a shuffle network that forms the same pairs gives the same bits.
+
+// SIMD intrinsics are `unsafe`; every function here is only reached through a path that
+// `Path::detect`/`Path::available` saw the CPU support, and every pointer comes from a slice
+// whose length the caller checked (see `matmul.rs`).
+#![allow(unsafe_code)]
+
+use super::kernels::{LANES, reduce};
+
+/// A weight element: f32, or bf16 (the upper half of an f32) converted exactly on load.
+pub(crate) trait WeightElem: Copy + Send + Sync {
+    fn to_f32(self) -> f32;
+    /// # Safety
+    /// `p` points at 16 readable elements; the CPU has `V`'s features.
+    unsafe fn load<V: Lanes16>(p: *const Self) -> V;
+}
+
+impl WeightElem for f32 {
+    #[inline(always)]
+    fn to_f32(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    unsafe fn load<V: Lanes16>(p: *const Self) -> V {
+        // SAFETY: forwarded contract.
+        unsafe { V::load(p) }
+    }
+}
+
+impl WeightElem for u16 {
+    #[inline(always)]
+    fn to_f32(self) -> f32 {
+        f32::from_bits(u32::from(self) << 16)
+    }
+    #[inline(always)]
+    unsafe fn load<V: Lanes16>(p: *const Self) -> V {
+        // SAFETY: forwarded contract.
+        unsafe { V::load_bf16(p) }
+    }
+}
+
+/// Sixteen f32 lanes.
+pub(crate) trait Lanes16: Copy {
+    /// # Safety (all methods)
+    /// The CPU has this path's features; pointers cover 16 elements.
+    unsafe fn zero() -> Self;
+    unsafe fn load(p: *const f32) -> Self;
+    unsafe fn load_bf16(p: *const u16) -> Self;
+    unsafe fn fma(a: Self, b: Self, acc: Self) -> Self;
+    unsafe fn store(self, p: *mut f32);
+
+    /// `out[k] = tree-sum of acc[k]'s lanes` for every k.
+    ///
+    /// # Safety
+    /// As above; `out.len() == acc.len()`.
+    #[inline(always)]
+    unsafe fn reduce_all(acc: &[Self], out: &mut [f32]) {
+        for (a, o) in acc.iter().zip(out.iter_mut()) {
+            let mut lanes = [0.0f32; LANES];
+            // SAFETY: `lanes` holds 16 floats.
+            unsafe { a.store(lanes.as_mut_ptr()) };
+            *o = reduce(&lanes);
+        }
+    }
+}
+
+/// The portable path: plain arrays, `f32::mul_add` (correctly rounded everywhere).
+#[derive(Clone, Copy)]
+pub(crate) struct Scalar16([f32; LANES]);
+
+impl Lanes16 for Scalar16 {
+    #[inline(always)]
+    unsafe fn zero() -> Self {
+        Scalar16([0.0; LANES])
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32) -> Self {
+        // SAFETY: the caller guarantees 16 readable floats at `p`.
+        Scalar16(std::array::from_fn(|l| unsafe { *p.add(l) }))
+    }
+    #[inline(always)]
+    unsafe fn load_bf16(p: *const u16) -> Self {
+        // SAFETY: the caller guarantees 16 readable elements at `p`.
+        Scalar16(std::array::from_fn(|l| unsafe { *p.add(l) }.to_f32()))
+    }
+    #[inline(always)]
+    unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
+        Scalar16(std::array::from_fn(|l| a.0[l].mul_add(b.0[l], acc.0[l])))
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut f32) {
+        for (l, v) in self.0.iter().enumerate() {
+            // SAFETY: the caller guarantees 16 writable floats at `p`.
+            unsafe { *p.add(l) = *v };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::{Avx2x2, Avx512};
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::Lanes16;
+
+    /// Two 8-lane AVX2 registers: lanes 0–7 and 8–15.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx2x2(__m256, __m256);
+
+    impl Lanes16 for Avx2x2 {
+        #[inline(always)]
+        unsafe fn zero() -> Self {
+            // SAFETY: AVX2 checked by the caller.
+            unsafe { Avx2x2(_mm256_setzero_ps(), _mm256_setzero_ps()) }
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f32) -> Self {
+            // SAFETY: 16 readable floats at `p`; AVX2 checked.
+            unsafe { Avx2x2(_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8))) }
+        }
+        #[inline(always)]
+        unsafe fn load_bf16(p: *const u16) -> Self {
+            // SAFETY: 16 readable u16 at `p`; AVX2 checked. bf16 → f32 is a 16-bit left shift.
+            unsafe {
+                let lo = _mm256_cvtepu16_epi32(_mm_loadu_si128(p.cast()));
+                let hi = _mm256_cvtepu16_epi32(_mm_loadu_si128(p.add(8).cast()));
+                Avx2x2(_mm256_castsi256_ps(_mm256_slli_epi32::<16>(lo)), _mm256_castsi256_ps(_mm256_slli_epi32::<16>(hi)))
+            }
+        }
+        #[inline(always)]
+        unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
+            // SAFETY: FMA checked by the caller.
+            unsafe { Avx2x2(_mm256_fmadd_ps(a.0, b.0, acc.0), _mm256_fmadd_ps(a.1, b.1, acc.1)) }
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f32) {
+            // SAFETY: 16 writable floats at `p`.
+            unsafe {
+                _mm256_storeu_ps(p, self.0);
+                _mm256_storeu_ps(p.add(8), self.1);
+            }
+        }
+    }
+
+    /// One AVX-512 register.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx512(__m512);
+
+    impl Lanes16 for Avx512 {
+        #[inline(always)]
+        unsafe fn zero() -> Self {
+            // SAFETY: AVX-512F checked by the caller.
+            unsafe { Avx512(_mm512_setzero_ps()) }
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f32) -> Self {
+            // SAFETY: 16 readable floats at `p`.
+            unsafe { Avx512(_mm512_loadu_ps(p)) }
+        }
+        #[inline(always)]
+        unsafe fn load_bf16(p: *const u16) -> Self {
+            // SAFETY: 16 readable u16 at `p`. bf16 → f32 is a 16-bit left shift.
+            unsafe { Avx512(_mm512_castsi512_ps(_mm512_slli_epi32::<16>(_mm512_cvtepu16_epi32(_mm256_loadu_si256(p.cast()))))) }
+        }
+        #[inline(always)]
+        unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
+            // SAFETY: AVX-512F checked.
+            unsafe { Avx512(_mm512_fmadd_ps(a.0, b.0, acc.0)) }
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f32) {
+            // SAFETY: 16 writable floats at `p`.
+            unsafe { _mm512_storeu_ps(p, self.0) }
+        }
+
+        #[inline(always)]
+        unsafe fn reduce_all(acc: &[Self], out: &mut [f32]) {
+            if acc.len() != 16 || out.len() != 16 {
+                for (a, o) in acc.iter().zip(out.iter_mut()) {
+                    let mut lanes = [0.0f32; 16];
+                    // SAFETY: `lanes` holds 16 floats.
+                    unsafe { a.store(lanes.as_mut_ptr()) };
+                    *o = super::reduce(&lanes);
+                }
+                return;
+            }
+            // SAFETY: AVX-512F checked; `out` holds 16 floats.
+            unsafe {
+                let v: [__m512; 16] = std::array::from_fn(|k| acc[k].0);
+                // Width 8: [a0..8 + a8..16 | b0..8 + b8..16] for pairs (a, b) = (v[2k], v[2k+1]).
+                let s: [__m512; 8] = std::array::from_fn(|k| {
+                    let (a, b) = (v[2 * k], v[2 * k + 1]);
+                    _mm512_add_ps(_mm512_shuffle_f32x4::<0x44>(a, b), _mm512_shuffle_f32x4::<0xEE>(a, b))
+                });
+                // Width 4: 128-bit lane q of u[k] holds accumulator 4k + q's four partials.
+                let u: [__m512; 4] = std::array::from_fn(|k| {
+                    let (c, d) = (s[2 * k], s[2 * k + 1]);
+                    _mm512_add_ps(_mm512_shuffle_f32x4::<0x88>(c, d), _mm512_shuffle_f32x4::<0xDD>(c, d))
+                });
+                // Width 2, then 1, within 128-bit lanes.
+                let w: [__m512; 2] = std::array::from_fn(|k| {
+                    let (e, f) = (u[2 * k], u[2 * k + 1]);
+                    _mm512_add_ps(_mm512_shuffle_ps::<0x44>(e, f), _mm512_shuffle_ps::<0xEE>(e, f))
+                });
+                let r = _mm512_add_ps(_mm512_shuffle_ps::<0x88>(w[0], w[1]), _mm512_shuffle_ps::<0xDD>(w[0], w[1]));
+                // Lane 4q + j now holds accumulator 4j + q: gather into accumulator order.
+                let order = _mm512_setr_epi32(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
+                _mm512_storeu_ps(out.as_mut_ptr(), _mm512_permutexvar_ps(order, r));
+            }
+        }
+    }
+}
