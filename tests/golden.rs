@@ -317,3 +317,33 @@ fn bf16_weights_stay_close_to_f32_over_1200_frames() {
     let scalar = run_long(&bf16, KernelPath::Scalar, &t, 120);
     assert!(same_bits(&scalar, &half[..scalar.len()]), "bf16: the portable path differs");
 }
+
+/// FNV-1a over the outputs' bits: a fingerprint of a stream's results.
+fn fingerprint(values: &[f32]) -> u64 {
+    values.iter().flat_map(|v| v.to_bits().to_le_bytes()).fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// The same bits on every CPU: the fingerprint of 300 frames of the shipped weights, recorded
+/// once (`NEMO_BLESS=1` rewrites it, after the weights change) and checked on whatever CPU
+/// and kernel path runs the test — x86-64 with AVX-512 or AVX2, or aarch64 with NEON (CI on
+/// x86; aarch64 under qemu, see BENCHMARKS.md).
+#[test]
+fn outputs_have_the_recorded_bits_on_every_cpu() {
+    let (t, _) = fixture("nemo_ht_long.safetensors");
+    let record = root().join("tests/golden/output_bits.json");
+    let weights = std::fs::read(root().join("weights/nemo.pt")).unwrap_or_else(|e| panic!("weights/nemo.pt: {e}"));
+    let weights_fp = format!("{:016x}", weights.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)));
+    let model = model();
+    let frames = 300;
+    let got: Vec<String> = KernelPath::available().into_iter().map(|p| format!("{:016x}", fingerprint(&run_long(&model, p, &t, frames)))).collect();
+    if std::env::var("NEMO_BLESS").is_ok_and(|v| v == "1") {
+        let json = serde_json::json!({"weights_fnv1a64": weights_fp, "frames": frames, "outputs_fnv1a64": got[0]});
+        std::fs::write(&record, serde_json::to_string_pretty(&json).unwrap_or_default() + "\n").unwrap_or_else(|e| panic!("{}: {e}", record.display()));
+    }
+    let text = std::fs::read_to_string(&record).unwrap_or_else(|e| panic!("{}: {e} (NEMO_BLESS=1 records it)", record.display()));
+    let want: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", record.display()));
+    assert_eq!(want["weights_fnv1a64"].as_str(), Some(weights_fp.as_str()), "weights/nemo.pt changed since the bits were recorded: rerun with NEMO_BLESS=1");
+    for (path, fp) in KernelPath::available().into_iter().zip(&got) {
+        assert_eq!(want["outputs_fnv1a64"].as_str(), Some(fp.as_str()), "{path:?} gives other bits than recorded");
+    }
+}

@@ -1,20 +1,27 @@
-//! `nemo bench`: per-frame `step` latency of one avatar against the memory-bandwidth floor
-//! (one frame reads every weight once), measured in the same run.
+//! `nemo bench`: per-frame `step` latency of one avatar (or of a batch of avatars) against the
+//! memory-bandwidth floor (one frame reads every weight once), measured in the same run on the
+//! same threads.
 
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use nemo_core::model::{HmdNemo, Session};
+use nemo_core::model::{HmdNemo, Session, SessionBatch};
 
 #[derive(clap::Args)]
 pub struct Args {
     #[arg(long)]
     weights: PathBuf,
-    /// Threads per avatar (only 1 today: a frame's work is not yet split across cores).
+    /// Threads per frame (the products split over them; the floor reads on as many).
     #[arg(long, default_value_t = 1)]
     threads: usize,
+    /// Avatars stepped together (1: one `Session`; more: one `SessionBatch`).
+    #[arg(long, default_value_t = 1)]
+    batch: usize,
+    /// Keep the weight matrices as bf16 (f32 arithmetic).
+    #[arg(long)]
+    bf16: bool,
     /// Refinement after the network (`none` until nemo-fit lands).
     #[arg(long, default_value = "none")]
     fit: String,
@@ -30,53 +37,93 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-pub fn run(args: &Args) -> Result<()> {
-    if args.threads != 1 {
-        bail!("--threads {}: one avatar runs on one thread for now (batched sessions use more)", args.threads);
-    }
-    if args.fit != "none" {
-        bail!("--fit {}: the refinement (nemo-fit) is not built yet; use --fit none", args.fit);
-    }
-    let model = HmdNemo::load(&args.weights)?;
-    // Inputs: a deterministic HT-like stream, hands hidden a third of the time.
-    let mut session = Session::new(&model);
-    let features: Vec<[f32; 90]> = (0..64).map(|k| std::array::from_fn(|i| ((i * 7 + k * 13) % 17) as f32 / 17.0 - 0.5)).collect();
-    let step = |session: &mut Session, f: usize| {
-        let observed = [f % 3 != 0, f % 5 != 0];
-        black_box(session.step_features(&features[f % 64], observed, None).pose[0]);
-    };
-    for f in 0..200 {
-        step(&mut session, f);
-    }
-    let mut times = Vec::with_capacity(args.frames);
-    for f in 0..args.frames {
-        let t = Instant::now();
-        step(&mut session, f);
-        times.push(t.elapsed().as_secs_f64() * 1e6);
-    }
-    let step_us = median(times);
-    // The floor: read a buffer of the weights' size, sum it (as one frame must read them).
-    let bytes = model.weight_bytes();
+/// Deterministic HT-like inputs, hands hidden a third / a fifth of the time.
+fn inputs(f: usize, k: usize) -> ([f32; 90], [bool; 2]) {
+    let g = f + 7 * k;
+    (std::array::from_fn(|i| ((i * 7 + (g % 64) * 13) % 17) as f32 / 17.0 - 0.5), [g % 3 != 0, g % 5 != 0])
+}
+
+/// Median time to sum a buffer of `bytes` once, split over `threads` threads.
+fn floor_us(bytes: usize, threads: usize) -> Result<f64> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let buffer = vec![1.0f32; bytes / 4];
-    let mut reads = Vec::with_capacity(200);
-    for _ in 0..200 {
-        let t = Instant::now();
+    let per = buffer.len().div_ceil(threads);
+    let sum = |part: &[f32]| {
         // Sixteen independent lanes: the loop vectorises and is bound by memory, not adds.
         let mut acc = [0.0f32; 16];
-        for c in buffer.chunks_exact(16) {
+        for c in part.chunks_exact(16) {
             for l in 0..16 {
                 acc[l] += c[l];
             }
         }
         black_box(acc);
+    };
+    let mut reads = Vec::with_capacity(200);
+    for _ in 0..200 {
+        let t = Instant::now();
+        if threads == 1 {
+            sum(&buffer);
+        } else {
+            pool.install(|| rayon::scope(|s| buffer.chunks(per).for_each(|part| s.spawn(move |_| sum(part)))));
+        }
         reads.push(t.elapsed().as_secs_f64() * 1e6);
     }
-    let floor_us = median(reads);
-    println!("step (1 avatar, 1 thread): median {step_us:.1} µs over {} frames", args.frames);
-    println!("floor (read {:.1} MB once): median {floor_us:.1} µs", bytes as f64 / 1e6);
-    println!("step / floor = {:.2}", step_us / floor_us);
+    Ok(median(reads))
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    if args.fit != "none" {
+        bail!("--fit {}: the refinement (nemo-fit) is not built yet; use --fit none", args.fit);
+    }
+    if args.threads == 0 || args.batch == 0 {
+        bail!("--threads and --batch must be at least 1");
+    }
+    let loaded = HmdNemo::load(&args.weights)?;
+    let model = if args.bf16 { loaded.to_bf16() } else { loaded };
+    let mut times = Vec::with_capacity(args.frames);
+    if args.batch == 1 {
+        let mut session = Session::new(&model);
+        session.set_threads(args.threads)?;
+        for f in 0..200 + args.frames {
+            let (features, observed) = inputs(f, 0);
+            let t = Instant::now();
+            black_box(session.step_features(&features, observed, None).pose[0]);
+            if f >= 200 {
+                times.push(t.elapsed().as_secs_f64() * 1e6);
+            }
+        }
+    } else {
+        let mut batch = SessionBatch::new(&model, args.batch);
+        batch.set_threads(args.threads)?;
+        let (mut features, mut observed) = (vec![[0.0; 90]; args.batch], vec![[false; 2]; args.batch]);
+        for f in 0..200 + args.frames {
+            for k in 0..args.batch {
+                (features[k], observed[k]) = inputs(f, k);
+            }
+            let t = Instant::now();
+            black_box(batch.step_features(&features, &observed)?[0].pose[0]);
+            if f >= 200 {
+                times.push(t.elapsed().as_secs_f64() * 1e6);
+            }
+        }
+    }
+    let step_us = median(times);
+    let bytes = model.weight_bytes();
+    let floor = floor_us(bytes, args.threads)?;
+    let precision = if args.bf16 { "bf16 weights" } else { "f32" };
+    let threads = args.threads;
+    println!("step ({} avatar(s), {threads} thread(s), {precision}): median {step_us:.1} µs over {} frames", args.batch, args.frames);
+    let per_s = args.batch as f64 * 1e6 / step_us;
+    if args.batch > 1 {
+        println!("throughput: {per_s:.0} avatar-frames/s");
+    }
+    println!("floor (read {:.1} MB once on {threads} thread(s)): median {floor:.1} µs", bytes as f64 / 1e6);
+    println!("step / floor = {:.2}", step_us / floor);
     if let Some(path) = &args.json {
-        let json = serde_json::json!({"step_us_median": step_us, "floor_us": floor_us, "frames": args.frames});
+        let json = serde_json::json!({
+            "step_us_median": step_us, "floor_us": floor, "frames": args.frames,
+            "threads": threads, "batch": args.batch, "bf16": args.bf16, "avatar_frames_per_s": per_s,
+        });
         std::fs::write(path, serde_json::to_string_pretty(&json)?).with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())

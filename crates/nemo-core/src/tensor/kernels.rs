@@ -28,6 +28,9 @@ pub enum Path {
     Avx2Fma,
     #[cfg(target_arch = "x86_64")]
     Avx512,
+    /// Every aarch64 CPU has NEON.
+    #[cfg(target_arch = "aarch64")]
+    Neon,
 }
 
 impl Path {
@@ -41,13 +44,18 @@ impl Path {
             }
             #[cfg(target_arch = "x86_64")]
             {
-                if std::is_x86_feature_detected!("avx512f") {
+                if avx512() {
                     return Path::Avx512;
                 }
                 if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                     return Path::Avx2Fma;
                 }
             }
+            #[cfg(target_arch = "aarch64")]
+            {
+                return Path::Neon;
+            }
+            #[allow(unreachable_code)]
             Path::Scalar
         })
     }
@@ -60,12 +68,24 @@ impl Path {
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 v.push(Path::Avx2Fma);
             }
-            if std::is_x86_feature_detected!("avx512f") {
+            if avx512() {
                 v.push(Path::Avx512);
             }
         }
+        #[cfg(target_arch = "aarch64")]
+        v.push(Path::Neon);
         v
     }
+}
+
+/// AVX-512 as the kernels compile it: F, and VL/BW/DQ (every AVX-512 CPU since Skylake-SP has
+/// them; without them LLVM leaves zmm16–31 unused and the tiles spill their accumulators).
+#[cfg(target_arch = "x86_64")]
+fn avx512() -> bool {
+    std::is_x86_feature_detected!("avx512f")
+        && std::is_x86_feature_detected!("avx512vl")
+        && std::is_x86_feature_detected!("avx512bw")
+        && std::is_x86_feature_detected!("avx512dq")
 }
 
 /// The fixed tree over 16 lanes: (i, i+8), then (i, i+4), (i, i+2), (i, i+1).
@@ -123,7 +143,7 @@ fn dot_avx2(a: &[f32], b: &[f32]) -> f32 {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
 fn dot_avx512(a: &[f32], b: &[f32]) -> f32 {
     use std::arch::x86_64::*;
     let blocks = a.len() / LANES;
@@ -153,6 +173,13 @@ pub fn dot_on(path: Path, a: &[f32], b: &[f32]) -> f32 {
         Path::Avx2Fma => unsafe { dot_avx2(a, b) },
         #[cfg(target_arch = "x86_64")]
         Path::Avx512 => unsafe { dot_avx512(a, b) },
+        #[cfg(target_arch = "aarch64")]
+        Path::Neon => {
+            // One 1 x 1 tile (the dot product is never -0, so its "+ 0.0" bias changes nothing).
+            let mut y = [0.0f32];
+            matmul_rows_on(path, Weights::F32(a), None, a.len(), b, 1, 0..1, &mut Out { y: &mut y, token_stride: 1, first_row: 0 });
+            y[0]
+        }
     }
 }
 
@@ -211,6 +238,10 @@ pub(crate) fn matmul_rows_on(path: Path, w: Weights, bias: Option<&[f32]>, input
         (Path::Avx512, Weights::F32(w)) => unsafe { matmul_avx512(w, bias, inputs, x, tokens, rows, out) },
         #[cfg(target_arch = "x86_64")]
         (Path::Avx512, Weights::Bf16(w)) => unsafe { matmul_avx512(w, bias, inputs, x, tokens, rows, out) },
+        #[cfg(target_arch = "aarch64")]
+        (Path::Neon, Weights::F32(w)) => super::matmul::matmul_neon(w, bias, inputs, x, tokens, rows, out),
+        #[cfg(target_arch = "aarch64")]
+        (Path::Neon, Weights::Bf16(w)) => super::matmul::matmul_neon(w, bias, inputs, x, tokens, rows, out),
     }
 }
 

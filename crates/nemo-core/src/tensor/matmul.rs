@@ -35,13 +35,19 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const MR: usize, const NT: usize>(w: &
         let mut acc = [[V::zero(); NT]; MR];
         let wp = w.as_ptr().add(o * inputs);
         let xp = x.as_ptr().add(t * inputs);
+        // Index loops over the const bounds: LLVM unrolls them fully and keeps every
+        // accumulator in a register (iterator adaptors here made it spill to the stack).
+        #[allow(clippy::needless_range_loop)]
         for c in 0..chunks {
             let off = c * LANES;
-            let xv: [V; NT] = std::array::from_fn(|j| V::load(xp.add(j * inputs + off)));
-            for (r, row) in acc.iter_mut().enumerate() {
+            let mut xv = [V::zero(); NT];
+            for j in 0..NT {
+                xv[j] = V::load(xp.add(j * inputs + off));
+            }
+            for r in 0..MR {
                 let wv: V = W::load(wp.add(r * inputs + off));
-                for (a, xj) in row.iter_mut().zip(&xv) {
-                    *a = V::fma(wv, *xj, *a);
+                for j in 0..NT {
+                    acc[r][j] = V::fma(wv, xv[j], acc[r][j]);
                 }
             }
         }
@@ -171,10 +177,17 @@ mod x86 {
     }
 
     /// # Safety
-    /// The CPU has AVX-512F.
-    #[target_feature(enable = "avx512f")]
+    /// The CPU has AVX-512 F, VL, BW and DQ.
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
     pub(crate) unsafe fn matmul_avx512<W: WeightElem>(w: &[W], bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
         // SAFETY: forwarded contract.
         unsafe { matmul_rows::<Avx512, W, 16, 4, 4>(w, bias, inputs, x, tokens, rows, out) }
     }
+}
+
+#[cfg(target_arch = "aarch64")]
+pub(crate) fn matmul_neon<W: WeightElem>(w: &[W], bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
+    // SAFETY: NEON is part of every aarch64 target. 32 q-registers: 4 x 1 and 2 x 2 tiles keep
+    // 16 accumulator registers.
+    unsafe { matmul_rows::<crate::tensor::simd::Neon4, W, 4, 2, 2>(w, bias, inputs, x, tokens, rows, out) }
 }

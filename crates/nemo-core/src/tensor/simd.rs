@@ -218,3 +218,57 @@ mod x86 {
         }
     }
 }
+
+#[cfg(target_arch = "aarch64")]
+pub(crate) use arm::Neon4;
+
+#[cfg(target_arch = "aarch64")]
+mod arm {
+    use std::arch::aarch64::*;
+
+    use super::Lanes16;
+
+    /// Four 4-lane NEON registers: lanes 0–3, 4–7, 8–11, 12–15.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Neon4([float32x4_t; 4]);
+
+    impl Lanes16 for Neon4 {
+        #[inline(always)]
+        unsafe fn zero() -> Self {
+            // SAFETY: NEON is part of every aarch64 target.
+            unsafe { Neon4([vdupq_n_f32(0.0); 4]) }
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f32) -> Self {
+            // SAFETY: 16 readable floats at `p`.
+            unsafe { Neon4(std::array::from_fn(|k| vld1q_f32(p.add(4 * k)))) }
+        }
+        #[inline(always)]
+        unsafe fn load_bf16(p: *const u16) -> Self {
+            // SAFETY: 16 readable u16 at `p`. bf16 → f32 is a 16-bit left shift (widening).
+            unsafe {
+                let (a, b) = (vld1q_u16(p), vld1q_u16(p.add(8)));
+                Neon4([
+                    vreinterpretq_f32_u32(vshll_n_u16::<16>(vget_low_u16(a))),
+                    vreinterpretq_f32_u32(vshll_high_n_u16::<16>(a)),
+                    vreinterpretq_f32_u32(vshll_n_u16::<16>(vget_low_u16(b))),
+                    vreinterpretq_f32_u32(vshll_high_n_u16::<16>(b)),
+                ])
+            }
+        }
+        #[inline(always)]
+        unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
+            // SAFETY: NEON; `vfmaq_f32(c, a, b)` = c + a·b with one rounding.
+            unsafe { Neon4(std::array::from_fn(|k| vfmaq_f32(acc.0[k], a.0[k], b.0[k]))) }
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f32) {
+            // SAFETY: 16 writable floats at `p`.
+            unsafe {
+                for k in 0..4 {
+                    vst1q_f32(p.add(4 * k), self.0[k]);
+                }
+            }
+        }
+    }
+}
