@@ -126,7 +126,7 @@ fn layers_match_pytorch() {
         let norm = LayerNorm::load(&store.root(), 64);
         store.finish().unwrap_or_else(|e| panic!("{e}"));
         let mut y = get("layer_norm.input");
-        norm.forward_in_place(path, &mut y);
+        norm.forward_in_place(&c, &mut y);
         let d_norm = check("nn.LayerNorm", &y, &get("layer_norm.output"));
 
         let x = get("act.input");

@@ -20,12 +20,14 @@ pub struct MultiheadAttention {
 pub struct AttentionScratch {
     qkv: Vec<f32>,
     mixed: Vec<f32>,
-    scores: Vec<f32>,
 }
+
+/// Tokens one sequence may hold (HMD-NeMo has five).
+pub const MAX_TOKENS: usize = 16;
 
 impl AttentionScratch {
     pub fn new(sequences: usize, tokens: usize, d: usize) -> Self {
-        Self { qkv: vec![0.0; sequences * tokens * 3 * d], mixed: vec![0.0; sequences * tokens * d], scores: vec![0.0; tokens] }
+        Self { qkv: vec![0.0; sequences * tokens * 3 * d], mixed: vec![0.0; sequences * tokens * d] }
     }
 }
 
@@ -41,32 +43,44 @@ impl MultiheadAttention {
         let scale = 1.0 / (hd as f32).sqrt();
         let rows = sequences * tokens;
         self.in_proj.forward_tokens(c, x, rows, &mut s.qkv[..rows * 3 * d]);
-        for (qkv, mixed) in s.qkv[..rows * 3 * d].chunks_exact(tokens * 3 * d).zip(s.mixed.chunks_exact_mut(tokens * d)) {
+        assert!(tokens <= MAX_TOKENS, "attention over {tokens} tokens (at most {MAX_TOKENS})");
+        let heads = self.heads;
+        let path = c.path;
+        let sequence = |(qkv, mixed): (&[f32], &mut [f32])| {
             let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
-            for h in 0..self.heads {
+            let mut scores = [0.0f32; MAX_TOKENS];
+            for h in 0..heads {
                 for i in 0..tokens {
                     // Softmax over the keys, max-subtracted.
                     let mut max = f32::NEG_INFINITY;
                     for j in 0..tokens {
-                        let v = dot_on(c.path, at(i, 0, h), at(j, 1, h)) * scale;
-                        s.scores[j] = v;
+                        let v = dot_on(path, at(i, 0, h), at(j, 1, h)) * scale;
+                        scores[j] = v;
                         max = max.max(v);
                     }
                     let mut sum = 0.0;
-                    for v in &mut s.scores[..tokens] {
+                    for v in &mut scores[..tokens] {
                         *v = exp(*v - max);
                         sum += *v;
                     }
                     let out = &mut mixed[i * d + h * hd..][..hd];
                     out.fill(0.0);
                     for j in 0..tokens {
-                        let p = s.scores[j] / sum;
+                        let p = scores[j] / sum;
                         for (o, v) in out.iter_mut().zip(at(j, 2, h)) {
                             *o += p * v;
                         }
                     }
                 }
             }
+        };
+        let (qkv, mixed) = (&s.qkv[..rows * 3 * d], &mut s.mixed[..rows * d]);
+        if c.threads > 1 && sequences >= 4 {
+            // Each sequence attends to itself only: which thread runs it changes nothing.
+            use rayon::prelude::*;
+            qkv.par_chunks_exact(tokens * 3 * d).zip(mixed.par_chunks_exact_mut(tokens * d)).with_min_len(2).for_each(sequence);
+        } else {
+            qkv.chunks_exact(tokens * 3 * d).zip(mixed.chunks_exact_mut(tokens * d)).for_each(sequence);
         }
         self.out_proj.forward_tokens(c, &s.mixed[..rows * d], rows, y);
     }

@@ -46,12 +46,12 @@ impl EncoderLayer {
         let (branch, hidden) = (&mut s.branch[..rows * d], &mut s.hidden[..rows * ff]);
         self.self_attn.forward(c, x, sequences, tokens, branch, &mut s.attention);
         add_in_place(x, branch);
-        self.norm1.forward_in_place(c.path, x);
+        self.norm1.forward_in_place(c, x);
         self.linear1.forward_tokens(c, x, rows, hidden);
         relu_in_place(hidden);
         self.linear2.forward_tokens(c, hidden, rows, branch);
         add_in_place(x, branch);
-        self.norm2.forward_in_place(c.path, x);
+        self.norm2.forward_in_place(c, x);
     }
 
     pub fn to_bf16(&self) -> Self {

@@ -7,6 +7,9 @@ use super::{Linear, Scope};
 use crate::tensor::compute::Compute;
 use crate::tensor::math::{sigmoid, tanh};
 
+/// Rows from which the gates are worth spreading over threads.
+const PARALLEL_ROWS: usize = 8;
+
 #[derive(Debug, Clone)]
 pub struct GruCell {
     ih: Linear,
@@ -49,13 +52,21 @@ impl GruCell {
         let (gi, gh) = (&mut s.gi[..rows * 3 * n], &mut s.gh[..rows * 3 * n]);
         self.ih.forward_tokens(c, x, rows, gi);
         self.hh.forward_tokens(c, h, rows, gh);
-        for ((h, gi), gh) in h.chunks_exact_mut(n).zip(gi.chunks_exact(3 * n)).zip(gh.chunks_exact(3 * n)) {
+        let gates = |(h, (gi, gh)): (&mut [f32], (&[f32], &[f32]))| {
             for k in 0..n {
                 let r = sigmoid(gi[k] + gh[k]);
                 let z = sigmoid(gi[n + k] + gh[n + k]);
                 let cand = tanh(gi[2 * n + k] + r * gh[2 * n + k]);
                 h[k] = (1.0 - z) * cand + z * h[k];
             }
+        };
+        let h = &mut h[..rows * n];
+        if c.threads > 1 && rows >= PARALLEL_ROWS {
+            // Elementwise: which thread does a row changes nothing.
+            use rayon::prelude::*;
+            h.par_chunks_exact_mut(n).zip(gi.par_chunks_exact(3 * n).zip(gh.par_chunks_exact(3 * n))).with_min_len(PARALLEL_ROWS / 2).for_each(gates);
+        } else {
+            h.chunks_exact_mut(n).zip(gi.chunks_exact(3 * n).zip(gh.chunks_exact(3 * n))).for_each(gates);
         }
     }
 

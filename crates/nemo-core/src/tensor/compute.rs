@@ -1,7 +1,7 @@
 //! Where the kernels run: one instruction path and a number of threads.
 //!
 //! Threads split a product by whole outputs — contiguous token ranges when there are many
-//! tokens (many avatars), contiguous row ranges otherwise (one avatar: each thread streams its
+//! tokens (many avatars), contiguous panel (16-output) ranges otherwise (one avatar: each thread streams its
 //! share of the weights) — and every output is still computed by one thread in the one
 //! accumulation order, so 1 and N threads give the same bits. Splitting runs on the current
 //! rayon pool with `rayon::join`, which needs no allocation.
@@ -9,15 +9,16 @@
 use std::cell::RefCell;
 use std::ops::Range;
 
-use super::kernels::{Path, Weights, matmul_rows_on};
+use super::kernels::{LANES, Path, matmul_panels_on};
 use super::matmul::Out;
+use super::packed::PackedRef;
 
 /// Below this many multiply-adds a product stays on one thread: handing work to another
 /// core costs about a microsecond.
 const MIN_PARALLEL_FMA: usize = 48 * 1024;
-/// Thread boundaries fall on whole tiles (16 rows, 4 tokens) so no tile is cut short.
-const ROW_ALIGN: usize = 16;
-const TOKEN_ALIGN: usize = 4;
+/// Thread boundaries fall on whole tiles (4 panels of 16 outputs, 6 tokens) where they can.
+const PANEL_ALIGN: usize = 4;
+const TOKEN_ALIGN: usize = 6;
 
 /// A kernel path and how many threads may share one product.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,25 +44,22 @@ impl Compute {
         Self { path, threads: threads.max(1) }
     }
 
-    /// `Y[t, o] = bias[o] + W[o, :] · X[t, :]`: W [out, in] row-major, X [tokens, in], Y
-    /// [tokens, out].
-    pub fn linear(&self, w: Weights, bias: Option<&[f32]>, x: &[f32], tokens: usize, y: &mut [f32]) {
-        let inputs = x.len() / tokens.max(1);
-        let outputs = w.len() / inputs.max(1);
+    /// `Y[t, o] = W[o, :] · X[t, :] + bias[o]`: X [tokens, in], Y [tokens, out].
+    pub fn linear(&self, m: &PackedRef, x: &[f32], tokens: usize, y: &mut [f32]) {
+        let (inputs, outputs, panels) = (m.inputs, m.outputs, m.panels());
         assert_eq!(x.len(), tokens * inputs, "linear: input is not [tokens, in]");
-        assert_eq!(w.len(), outputs * inputs, "linear: weight is not [out, in]");
         assert_eq!(y.len(), tokens * outputs, "linear: output is not [tokens, out]");
         let fma = tokens * outputs * inputs;
         if self.threads == 1 || fma < MIN_PARALLEL_FMA {
-            matmul_rows_on(self.path, w, bias, inputs, x, tokens, 0..outputs, &mut Out { y, token_stride: outputs, first_row: 0 });
+            matmul_panels_on(self.path, m, x, tokens, 0..panels, &mut Out { y, token_stride: outputs, first_row: 0 });
         } else if tokens >= TOKEN_ALIGN * self.threads {
-            split_tokens(self.path, self.threads, w, bias, inputs, outputs, x, y);
+            split_tokens(self.path, self.threads, m, x, y);
         } else if tokens == 1 {
-            split_rows(self.path, self.threads, w, bias, inputs, x, 1, 0..outputs, y);
+            split_panels(self.path, self.threads, m, x, 1, 0..panels, y);
         } else {
             let mut scatter = |partial: &mut [f32]| {
-                split_rows(self.path, self.threads, w, bias, inputs, x, tokens, 0..outputs, partial);
-                scatter_rows(self.threads, tokens, outputs, 0..outputs, partial, y);
+                split_panels(self.path, self.threads, m, x, tokens, 0..panels, partial);
+                scatter_panels(self.threads, m, tokens, 0..panels, partial, y);
             };
             PARTIAL.with(|cell| match cell.try_borrow_mut() {
                 Ok(mut buf) => {
@@ -86,53 +84,54 @@ fn cut(range: &Range<usize>, threads: usize, align: usize) -> Option<usize> {
     (mid > range.start && mid < range.end).then_some(mid)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn split_tokens(path: Path, threads: usize, w: Weights, bias: Option<&[f32]>, inputs: usize, outputs: usize, x: &[f32], y: &mut [f32]) {
-    let tokens = x.len() / inputs;
+fn split_tokens(path: Path, threads: usize, m: &PackedRef, x: &[f32], y: &mut [f32]) {
+    let tokens = x.len() / m.inputs;
     match cut(&(0..tokens), threads, TOKEN_ALIGN) {
         Some(mid) if threads > 1 => {
-            let (xa, xb) = x.split_at(mid * inputs);
-            let (ya, yb) = y.split_at_mut(mid * outputs);
-            rayon::join(
-                || split_tokens(path, threads / 2, w, bias, inputs, outputs, xa, ya),
-                || split_tokens(path, threads - threads / 2, w, bias, inputs, outputs, xb, yb),
-            );
+            let (xa, xb) = x.split_at(mid * m.inputs);
+            let (ya, yb) = y.split_at_mut(mid * m.outputs);
+            rayon::join(|| split_tokens(path, threads / 2, m, xa, ya), || split_tokens(path, threads - threads / 2, m, xb, yb));
         }
-        _ => matmul_rows_on(path, w, bias, inputs, x, tokens, 0..outputs, &mut Out { y, token_stride: outputs, first_row: 0 }),
+        _ => matmul_panels_on(path, m, x, tokens, 0..m.panels(), &mut Out { y, token_stride: m.outputs, first_row: 0 }),
     }
 }
 
-/// Rows `rows` into `part` [tokens, rows.len()] (token-major within the part); the halves of a
-/// cut are consecutive blocks of `part`.
-#[allow(clippy::too_many_arguments)]
-fn split_rows(path: Path, threads: usize, w: Weights, bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, part: &mut [f32]) {
-    match cut(&rows, threads, ROW_ALIGN) {
+/// The outputs of panels `panels`, clipped to the matrix.
+fn outputs_of(m: &PackedRef, panels: &Range<usize>) -> Range<usize> {
+    panels.start * LANES..(panels.end * LANES).min(m.outputs)
+}
+
+/// Panels `panels` into `part` [tokens, their outputs] (token-major within the part); the
+/// halves of a cut are consecutive blocks of `part`.
+fn split_panels(path: Path, threads: usize, m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, part: &mut [f32]) {
+    match cut(&panels, threads, PANEL_ALIGN).or_else(|| cut(&panels, threads, 1)) {
         Some(mid) if threads > 1 => {
-            let (pa, pb) = part.split_at_mut(tokens * (mid - rows.start));
+            let (pa, pb) = part.split_at_mut(tokens * outputs_of(m, &(panels.start..mid)).len());
             rayon::join(
-                || split_rows(path, threads / 2, w, bias, inputs, x, tokens, rows.start..mid, pa),
-                || split_rows(path, threads - threads / 2, w, bias, inputs, x, tokens, mid..rows.end, pb),
+                || split_panels(path, threads / 2, m, x, tokens, panels.start..mid, pa),
+                || split_panels(path, threads - threads / 2, m, x, tokens, mid..panels.end, pb),
             );
         }
         _ => {
-            let (first_row, width) = (rows.start, rows.len());
-            matmul_rows_on(path, w, bias, inputs, x, tokens, rows, &mut Out { y: part, token_stride: width, first_row });
+            let rows = outputs_of(m, &panels);
+            matmul_panels_on(path, m, x, tokens, panels, &mut Out { y: part, token_stride: rows.len(), first_row: rows.start });
         }
     }
 }
 
-/// Copy `split_rows`' blocks into Y [tokens, outputs], cutting exactly as it did.
-fn scatter_rows(threads: usize, tokens: usize, outputs: usize, rows: Range<usize>, part: &[f32], y: &mut [f32]) {
-    match cut(&rows, threads, ROW_ALIGN) {
+/// Copy `split_panels`' blocks into Y [tokens, outputs], cutting exactly as it did.
+fn scatter_panels(threads: usize, m: &PackedRef, tokens: usize, panels: Range<usize>, part: &[f32], y: &mut [f32]) {
+    match cut(&panels, threads, PANEL_ALIGN).or_else(|| cut(&panels, threads, 1)) {
         Some(mid) if threads > 1 => {
-            let (pa, pb) = part.split_at(tokens * (mid - rows.start));
-            scatter_rows(threads / 2, tokens, outputs, rows.start..mid, pa, y);
-            scatter_rows(threads - threads / 2, tokens, outputs, mid..rows.end, pb, y);
+            let (pa, pb) = part.split_at(tokens * outputs_of(m, &(panels.start..mid)).len());
+            scatter_panels(threads / 2, m, tokens, panels.start..mid, pa, y);
+            scatter_panels(threads - threads / 2, m, tokens, mid..panels.end, pb, y);
         }
         _ => {
+            let rows = outputs_of(m, &panels);
             let width = rows.len();
             for t in 0..tokens {
-                y[t * outputs + rows.start..][..width].copy_from_slice(&part[t * width..][..width]);
+                y[t * m.outputs + rows.start..][..width].copy_from_slice(&part[t * width..][..width]);
             }
         }
     }

@@ -1,10 +1,13 @@
-//! Dot products, matrix–vector and matrix–matrix products in one fixed accumulation order.
+//! Kernel paths, dot products, and the entry points of the matrix products, each in one fixed
+//! accumulation order on every path.
 //!
-//! The order: element i of a dot product is accumulated, with a fused multiply-add, into
-//! lane `i mod 16` of 16 partial sums (elements past the last whole block of 16 go to lanes
-//! 0, 1, … in order); the lanes are then summed by a fixed tree (8 pairs, 4, 2, 1). The scalar
-//! path does exactly that with `f32::mul_add`; AVX2 keeps the 16 lanes in two registers and
-//! AVX-512 in one, and FMA rounds once like `mul_add`, so every path gives the same bits.
+//! Dot products (LayerNorm's sums, attention scores): element i is accumulated, with a fused
+//! multiply-add, into lane `i mod 16` of 16 partial sums (elements past the last whole block
+//! of 16 go to lanes 0, 1, … in order); the lanes are then summed by a fixed tree (8 pairs, 4,
+//! 2, 1). The scalar path does exactly that with `f32::mul_add`; AVX2 keeps the 16 lanes in
+//! two registers and AVX-512 in one, and FMA rounds once like `mul_add`, so every path gives
+//! the same bits. Matrix products (`matmul.rs`): each output is one FMA chain over its inputs
+//! in order, then + bias.
 //! Blocking several rows or tokens together (`matmul.rs`), or splitting rows or tokens over
 //! threads (`compute.rs`), never changes a single dot product's order.
 
@@ -17,6 +20,7 @@ use std::ops::Range;
 use std::sync::OnceLock;
 
 use super::matmul::Out;
+use super::packed::{PackedData, PackedMatrix, PackedRef};
 
 pub const LANES: usize = 16;
 
@@ -173,75 +177,54 @@ pub fn dot_on(path: Path, a: &[f32], b: &[f32]) -> f32 {
         Path::Avx2Fma => unsafe { dot_avx2(a, b) },
         #[cfg(target_arch = "x86_64")]
         Path::Avx512 => unsafe { dot_avx512(a, b) },
+        // LayerNorm and attention dot products are short; the portable order is the order.
         #[cfg(target_arch = "aarch64")]
-        Path::Neon => {
-            // One 1 x 1 tile (the dot product is never -0, so its "+ 0.0" bias changes nothing).
-            let mut y = [0.0f32];
-            matmul_rows_on(path, Weights::F32(a), None, a.len(), b, 1, 0..1, &mut Out { y: &mut y, token_stride: 1, first_row: 0 });
-            y[0]
-        }
+        Path::Neon => dot_scalar(a, b),
     }
 }
 
-/// `y[o] = bias[o] + W[o, :] · x` for W row-major [out, in] (PyTorch's `nn.Linear` layout).
+/// `y[o] = bias[o] + W[o, :] · x` for W row-major [out, in] (PyTorch's `nn.Linear` layout),
+/// in the products' order (`matmul.rs`). Packs `w` on every call: for tests and one-offs;
+/// layers keep a [`PackedMatrix`].
 pub fn matvec_on(path: Path, w: &[f32], bias: Option<&[f32]>, x: &[f32], y: &mut [f32]) {
     assert_eq!(w.len(), x.len() * y.len(), "matvec: weight is not [out, in]");
     matmul_nt_on(path, w, bias, x, 1, y);
 }
 
-/// `Y[t, o] = bias[o] + W[o, :] · X[t, :]` for `tokens` rows of X, register-tiled
-/// (`matmul.rs`): each output is the same dot product `dot_on` computes.
+/// `Y[t, o] = W[o, :] · X[t, :] + bias[o]` for `tokens` rows of X (packs `w` on every call,
+/// as `matvec_on`).
 pub fn matmul_nt_on(path: Path, w: &[f32], bias: Option<&[f32]>, x: &[f32], tokens: usize, y: &mut [f32]) {
     let inputs = x.len() / tokens.max(1);
     let outputs = w.len() / inputs.max(1);
     assert_eq!(x.len(), tokens * inputs, "matmul: input is not [tokens, in]");
     assert_eq!(y.len(), tokens * outputs, "matmul: output is not [tokens, out]");
-    matmul_rows_on(path, Weights::F32(w), bias, inputs, x, tokens, 0..outputs, &mut Out { y, token_stride: outputs, first_row: 0 });
+    let zeros = vec![0.0; outputs];
+    let m = PackedMatrix::from_rows(w, bias.unwrap_or(&zeros), outputs, inputs);
+    let view = m.view();
+    matmul_panels_on(path, &view, x, tokens, 0..view.panels(), &mut Out { y, token_stride: outputs, first_row: 0 });
 }
 
-/// A weight matrix as stored: f32, or bf16 (each value the upper 16 bits of an f32; the
-/// products still run in f32).
-#[derive(Debug, Clone, Copy)]
-pub enum Weights<'a> {
-    F32(&'a [f32]),
-    Bf16(&'a [u16]),
-}
-
-impl Weights<'_> {
-    pub fn len(&self) -> usize {
-        match self {
-            Weights::F32(w) => w.len(),
-            Weights::Bf16(w) => w.len(),
-        }
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
-
-/// Rows `rows` of `X Wᵀ + b` for every token, written through `out`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn matmul_rows_on(path: Path, w: Weights, bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
+/// Panels `panels` of `X Wᵀ + b` for every token, written through `out`.
+pub(crate) fn matmul_panels_on(path: Path, m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
     use super::matmul::matmul_scalar;
     #[cfg(target_arch = "x86_64")]
     use super::matmul::{matmul_avx2, matmul_avx512};
-    match (path, w) {
-        (Path::Scalar, Weights::F32(w)) => matmul_scalar(w, bias, inputs, x, tokens, rows, out),
-        (Path::Scalar, Weights::Bf16(w)) => matmul_scalar(w, bias, inputs, x, tokens, rows, out),
+    match (path, m.data) {
+        (Path::Scalar, PackedData::F32(w)) => matmul_scalar(w, m, x, tokens, panels, out),
+        (Path::Scalar, PackedData::Bf16(w)) => matmul_scalar(w, m, x, tokens, panels, out),
         // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
         #[cfg(target_arch = "x86_64")]
-        (Path::Avx2Fma, Weights::F32(w)) => unsafe { matmul_avx2(w, bias, inputs, x, tokens, rows, out) },
+        (Path::Avx2Fma, PackedData::F32(w)) => unsafe { matmul_avx2(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "x86_64")]
-        (Path::Avx2Fma, Weights::Bf16(w)) => unsafe { matmul_avx2(w, bias, inputs, x, tokens, rows, out) },
+        (Path::Avx2Fma, PackedData::Bf16(w)) => unsafe { matmul_avx2(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "x86_64")]
-        (Path::Avx512, Weights::F32(w)) => unsafe { matmul_avx512(w, bias, inputs, x, tokens, rows, out) },
+        (Path::Avx512, PackedData::F32(w)) => unsafe { matmul_avx512(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "x86_64")]
-        (Path::Avx512, Weights::Bf16(w)) => unsafe { matmul_avx512(w, bias, inputs, x, tokens, rows, out) },
+        (Path::Avx512, PackedData::Bf16(w)) => unsafe { matmul_avx512(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "aarch64")]
-        (Path::Neon, Weights::F32(w)) => super::matmul::matmul_neon(w, bias, inputs, x, tokens, rows, out),
+        (Path::Neon, PackedData::F32(w)) => super::matmul::matmul_neon(w, m, x, tokens, panels, out),
         #[cfg(target_arch = "aarch64")]
-        (Path::Neon, Weights::Bf16(w)) => super::matmul::matmul_neon(w, bias, inputs, x, tokens, rows, out),
+        (Path::Neon, PackedData::Bf16(w)) => super::matmul::matmul_neon(w, m, x, tokens, panels, out),
     }
 }
 
@@ -273,20 +256,24 @@ mod tests {
         }
     }
 
-    /// Every output of the tiled product is exactly `dot_on(Scalar) + bias`: all tile shapes
-    /// (full tiles, leftover rows and tokens), input lengths with and without a tail, every
-    /// path.
+    /// The products' order, written out: one `mul_add` chain per output from +0, then + bias.
+    fn chain(w: &[f32], x: &[f32]) -> f32 {
+        w.iter().zip(x).fold(0.0f32, |acc, (a, b)| a.mul_add(*b, acc))
+    }
+
+    /// Every output of the tiled product is exactly its chain + bias: all tile shapes (full
+    /// tiles, leftover panels and tokens, outputs not a multiple of 16), every path.
     #[test]
-    fn tiled_products_are_the_scalar_dot_products() {
-        for inputs in [3, 6, 16, 17, 40, 128, 256] {
-            for (outputs, tokens) in [(1, 1), (7, 3), (16, 1), (17, 5), (33, 4), (48, 9), (135, 2), (64, 13)] {
+    fn tiled_products_are_the_written_out_chains() {
+        for inputs in [1, 3, 6, 16, 17, 40, 128, 256] {
+            for (outputs, tokens) in [(1, 1), (7, 3), (16, 1), (17, 5), (33, 4), (48, 9), (135, 2), (64, 13), (130, 7), (200, 1)] {
                 let (w, x, bias) = (data(outputs * inputs, 7), data(tokens * inputs, 8), data(outputs, 9));
                 for path in Path::available() {
                     let mut y = vec![f32::NAN; tokens * outputs];
                     matmul_nt_on(path, &w, Some(&bias), &x, tokens, &mut y);
                     for t in 0..tokens {
                         for o in 0..outputs {
-                            let want = dot_on(Path::Scalar, &w[o * inputs..][..inputs], &x[t * inputs..][..inputs]) + bias[o];
+                            let want = chain(&w[o * inputs..][..inputs], &x[t * inputs..][..inputs]) + bias[o];
                             assert_eq!(y[t * outputs + o].to_bits(), want.to_bits(), "{path:?} in {inputs} out {outputs} tokens {tokens} at ({t}, {o})");
                         }
                     }
@@ -298,32 +285,37 @@ mod tests {
     /// bf16 weights give exactly the f32 product of the widened weights.
     #[test]
     fn bf16_weights_are_the_widened_f32_weights() {
+        use crate::tensor::packed::{PackedMatrix, f32_to_bf16};
         let (inputs, outputs, tokens) = (40, 37, 6);
-        let bf16: Vec<u16> = data(outputs * inputs, 10).iter().map(|v| (v.to_bits() >> 16) as u16).collect();
-        let widened: Vec<f32> = bf16.iter().map(|b| f32::from_bits(u32::from(*b) << 16)).collect();
-        let x = data(tokens * inputs, 11);
+        let w = data(outputs * inputs, 10);
+        let widened: Vec<f32> = w.iter().map(|v| f32::from_bits(u32::from(f32_to_bf16(*v)) << 16)).collect();
+        let (x, bias) = (data(tokens * inputs, 11), data(outputs, 12));
         let mut want = vec![0.0; tokens * outputs];
-        matmul_nt_on(Path::Scalar, &widened, None, &x, tokens, &mut want);
+        matmul_nt_on(Path::Scalar, &widened, Some(&bias), &x, tokens, &mut want);
+        let bf16 = PackedMatrix::from_rows(&w, &bias, outputs, inputs).to_bf16();
         for path in Path::available() {
             let mut y = vec![0.0; tokens * outputs];
-            matmul_rows_on(path, Weights::Bf16(&bf16), None, inputs, &x, tokens, 0..outputs, &mut Out { y: &mut y, token_stride: outputs, first_row: 0 });
+            let view = bf16.view();
+            matmul_panels_on(path, &view, &x, tokens, 0..view.panels(), &mut Out { y: &mut y, token_stride: outputs, first_row: 0 });
             assert_eq!(y, want, "{path:?}");
         }
     }
 
-    /// 1, 2, 3 and 4 threads, splitting rows (few tokens) or tokens (many): the same bits.
+    /// 1, 2, 3 and 4 threads, splitting panels (few tokens) or tokens (many): the same bits.
     #[test]
     fn any_thread_count_gives_the_same_bits() {
         use super::super::compute::Compute;
+        use crate::tensor::packed::PackedMatrix;
         let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().expect("a thread pool");
-        for (inputs, outputs, tokens) in [(256, 768, 1), (256, 512, 5), (128, 768, 64), (512, 135, 3), (1280, 512, 33)] {
+        for (inputs, outputs, tokens) in [(256, 768, 1), (256, 512, 5), (128, 768, 64), (512, 135, 3), (1280, 512, 33), (256, 200, 2)] {
             let (w, x, bias) = (data(outputs * inputs, 12), data(tokens * inputs, 13), data(outputs, 14));
+            let m = PackedMatrix::from_rows(&w, &bias, outputs, inputs);
             for path in Path::available() {
                 let mut want = vec![0.0; tokens * outputs];
-                Compute::serial(path).linear(Weights::F32(&w), Some(&bias), &x, tokens, &mut want);
+                Compute::serial(path).linear(&m.view(), &x, tokens, &mut want);
                 for threads in 2..=4 {
                     let mut y = vec![f32::NAN; tokens * outputs];
-                    pool.install(|| Compute::new(path, threads).linear(Weights::F32(&w), Some(&bias), &x, tokens, &mut y));
+                    pool.install(|| Compute::new(path, threads).linear(&m.view(), &x, tokens, &mut y));
                     assert_eq!(y, want, "{path:?}, {threads} threads, [{tokens}, {inputs}] x [{outputs}, {inputs}]");
                 }
             }

@@ -1,71 +1,48 @@
-//! `Y[t, o] = bias[o] + W[o, :] · X[t, :]`, register-tiled, in the kernels' one accumulation
-//! order.
+//! `Y[t, o] = (Σₖ W[o, k] · X[t, k]) + bias[o]` on packed panels (`packed.rs`), register-tiled,
+//! in nemo's one accumulation order for products: **each output is one chain of fused
+//! multiply-adds over k = 0, 1, …, K−1 from +0, then the bias is added.**
 //!
-//! A tile keeps one 16-lane accumulator per (row, token) pair and walks the inputs in blocks
-//! of 16, so every output is still "element i into lane i mod 16, then the fixed tree" — the
-//! tile only decides how many independent dot products run side by side (enough to hide the
-//! FMA latency, few enough to stay in registers). Inputs past the last whole block are
-//! zero-padded to one more block: a lane that was never written is +0, and `fma(0, 0, lane)`
-//! returns the lane unchanged (accumulators start at +0 and round-to-nearest never makes −0
-//! from a +0 start), so padding gives the bits of the unpadded order.
+//! The 16 lanes of a vector are 16 different outputs, so no lane is ever summed with another:
+//! no reduction, nothing that could depend on the vector width. A tile runs several panels and
+//! several tokens side by side (independent chains, enough to hide FMA latency; few enough to
+//! stay in registers); the input of token t at k is broadcast to all lanes. Every path —
+//! portable, AVX2 + FMA, AVX-512, NEON — computes each chain in the same order with one
+//! rounding per step, so they give the same bits.
 
-// Raw pointers into slices whose lengths `matmul_rows` asserts before any loop; SIMD loads
+// Raw pointers into slices whose lengths `matmul_panels` asserts before any loop; SIMD loads
 // need them. The CPU features are checked by the callers' `Path`.
 #![allow(unsafe_code)]
 
 use std::ops::Range;
 
 use super::kernels::LANES;
+use super::packed::PackedRef;
 use super::simd::{Lanes16, Scalar16, WeightElem};
 
-/// The most accumulators any tile holds (AVX-512: 16 rows × 1 token or 4 × 4).
-const MAX_ACC: usize = 16;
-
-/// One tile: `MR` rows from `o`, `NT` tokens from `t`, each accumulator over all inputs.
+/// One tile: panels `p0..p0 + P`, tokens `t0..t0 + MT`, over all inputs.
 ///
 /// # Safety
-/// `w` holds rows `o..o + MR` of `inputs`, `x` tokens `t..t + NT` of `inputs`; the CPU has
+/// `w` holds those panels of `inputs` × 16 and `x` those tokens of `inputs`; the CPU has
 /// `V`'s features.
 #[inline(always)]
-unsafe fn tile<V: Lanes16, W: WeightElem, const MR: usize, const NT: usize>(w: &[W], x: &[f32], inputs: usize, o: usize, t: usize) -> [[V; NT]; MR] {
-    let chunks = inputs / LANES;
-    let rem = inputs % LANES;
-    // SAFETY: see the function's contract; every offset below stays inside those rows.
+unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(w: &[W], inputs: usize, x: &[f32], p0: usize, t0: usize) -> [[V; P]; MT] {
+    // SAFETY: see the contract; every offset stays inside those panels and tokens.
     unsafe {
-        let mut acc = [[V::zero(); NT]; MR];
-        let wp = w.as_ptr().add(o * inputs);
-        let xp = x.as_ptr().add(t * inputs);
-        // Index loops over the const bounds: LLVM unrolls them fully and keeps every
-        // accumulator in a register (iterator adaptors here made it spill to the stack).
+        let mut acc = [[V::zero(); P]; MT];
+        let wp = w.as_ptr().add(p0 * inputs * LANES);
+        let xp = x.as_ptr().add(t0 * inputs);
+        // Index loops over const bounds: LLVM unrolls them and keeps the accumulators in
+        // registers.
         #[allow(clippy::needless_range_loop)]
-        for c in 0..chunks {
-            let off = c * LANES;
-            let mut xv = [V::zero(); NT];
-            for j in 0..NT {
-                xv[j] = V::load(xp.add(j * inputs + off));
+        for k in 0..inputs {
+            let mut wv = [V::zero(); P];
+            for p in 0..P {
+                wv[p] = W::load(wp.add((p * inputs + k) * LANES));
             }
-            for r in 0..MR {
-                let wv: V = W::load(wp.add(r * inputs + off));
-                for j in 0..NT {
-                    acc[r][j] = V::fma(wv, xv[j], acc[r][j]);
-                }
-            }
-        }
-        if rem > 0 {
-            let base = chunks * LANES;
-            let xv: [V; NT] = std::array::from_fn(|j| {
-                let mut pad = [0.0f32; LANES];
-                pad[..rem].copy_from_slice(&x[(t + j) * inputs + base..][..rem]);
-                V::load(pad.as_ptr())
-            });
-            for (r, row) in acc.iter_mut().enumerate() {
-                let mut pad = [0.0f32; LANES];
-                for (p, v) in pad.iter_mut().zip(&w[(o + r) * inputs + base..][..rem]) {
-                    *p = v.to_f32();
-                }
-                let wv = V::load(pad.as_ptr());
-                for (a, xj) in row.iter_mut().zip(&xv) {
-                    *a = V::fma(wv, *xj, *a);
+            for t in 0..MT {
+                let xb = V::splat(*xp.add(t * inputs + k));
+                for p in 0..P {
+                    acc[t][p] = V::fma(wv[p], xb, acc[t][p]);
                 }
             }
         }
@@ -73,91 +50,106 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const MR: usize, const NT: usize>(w: &
     }
 }
 
-/// Where outputs go: `y[t * token_stride + (o - first_row)]`.
+/// Where outputs go: `y[t * token_stride + (o - first_row)]` for the outputs a call covers.
 pub(crate) struct Out<'a> {
     pub y: &'a mut [f32],
     pub token_stride: usize,
     pub first_row: usize,
 }
 
-/// Reduce a tile and write `sum + bias` (the bias after the tree, as `dot + b`).
+/// Add the bias and write a tile's valid outputs.
 ///
 /// # Safety
-/// The CPU has `V`'s features.
+/// The CPU has `V`'s features; `out` covers panels `p0..p0 + P` (asserted by the caller).
 #[inline(always)]
-unsafe fn finish<V: Lanes16, const MR: usize, const NT: usize>(acc: &[[V; NT]; MR], bias: Option<&[f32]>, o: usize, t: usize, out: &mut Out) {
-    // SAFETY: forwarded contract.
+unsafe fn finish<V: Lanes16, const P: usize, const MT: usize>(acc: &[[V; P]; MT], m: &PackedRef, p0: usize, t0: usize, out: &mut Out) {
+    // SAFETY: forwarded contract; full panels are written with one store inside `y`.
     unsafe {
-        let mut flat = [V::zero(); MAX_ACC];
-        for (r, row) in acc.iter().enumerate() {
-            flat[r * NT..(r + 1) * NT].copy_from_slice(row);
-        }
-        let mut sums = [0.0f32; MAX_ACC];
-        V::reduce_all(&flat[..MR * NT], &mut sums[..MR * NT]);
-        for r in 0..MR {
-            let b = bias.map_or(0.0, |b| b[o + r]);
-            for j in 0..NT {
-                out.y[(t + j) * out.token_stride + (o + r - out.first_row)] = sums[r * NT + j] + b;
+        for (t, row) in acc.iter().enumerate() {
+            for (p, a) in row.iter().enumerate() {
+                let o = (p0 + p) * LANES;
+                let v = V::add(*a, V::load(m.bias.as_ptr().add(o)));
+                let at = (t0 + t) * out.token_stride + (o - out.first_row);
+                if o + LANES <= m.outputs {
+                    v.store(out.y[at..at + LANES].as_mut_ptr());
+                } else {
+                    let mut lanes = [0.0f32; LANES];
+                    v.store(lanes.as_mut_ptr());
+                    let valid = m.outputs - o;
+                    out.y[at..at + valid].copy_from_slice(&lanes[..valid]);
+                }
             }
         }
     }
 }
 
-/// Rows `rows` of the product for every token, in tiles of `R1` rows × 1 token and `TR` × `TT`.
+/// Panels `panels` of the product for tokens `t0..t0 + MT`, `P` panels per tile.
+///
+/// # Safety
+/// As `tile`.
+#[inline(always)]
+unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(w: &[W], m: &PackedRef, x: &[f32], t0: usize, panels: &Range<usize>, out: &mut Out) {
+    // SAFETY: forwarded contract.
+    unsafe {
+        let mut p = panels.start;
+        while p + P <= panels.end {
+            let acc = tile::<V, W, P, MT>(w, m.inputs, x, p, t0);
+            finish::<V, P, MT>(&acc, m, p, t0, out);
+            p += P;
+        }
+        while p < panels.end {
+            let acc = tile::<V, W, 1, MT>(w, m.inputs, x, p, t0);
+            finish::<V, 1, MT>(&acc, m, p, t0, out);
+            p += 1;
+        }
+    }
+}
+
+/// The product over panels `panels` for every token: tiles of `P1` panels for a lone token,
+/// `PM` panels × up to `MT` tokens otherwise.
 ///
 /// # Safety
 /// The CPU has `V`'s features. (Shapes are asserted here.)
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn matmul_rows<V: Lanes16, W: WeightElem, const R1: usize, const TR: usize, const TT: usize>(
+pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, const PM: usize, const MT: usize>(
     w: &[W],
-    bias: Option<&[f32]>,
-    inputs: usize,
+    m: &PackedRef,
     x: &[f32],
     tokens: usize,
-    rows: Range<usize>,
+    panels: Range<usize>,
     out: &mut Out,
 ) {
-    assert!(R1 % TR == 0 && R1 <= MAX_ACC && TR * TT <= MAX_ACC);
-    assert!(w.len() >= rows.end * inputs, "matmul: weight has fewer rows than asked for");
-    assert_eq!(x.len(), tokens * inputs, "matmul: input is not [tokens, in]");
-    assert!(bias.is_none_or(|b| b.len() >= rows.end), "matmul: bias shorter than the rows");
-    assert!(rows.start >= out.first_row);
-    if tokens > 0 && !rows.is_empty() {
-        assert!(out.y.len() >= (tokens - 1) * out.token_stride + (rows.end - out.first_row), "matmul: output too small");
+    assert!((1..=6).contains(&MT));
+    assert!(panels.end <= m.panels() && w.len() >= m.panels() * m.inputs * LANES, "matmul: weight has fewer panels than asked for");
+    assert!(m.bias.len() >= m.panels() * LANES, "matmul: bias not padded to whole panels");
+    assert_eq!(x.len(), tokens * m.inputs, "matmul: input is not [tokens, in]");
+    if tokens > 0 && !panels.is_empty() {
+        let first = panels.start * LANES;
+        let last = (panels.end * LANES).min(m.outputs);
+        assert!(first >= out.first_row, "matmul: output starts after the first row");
+        assert!(out.y.len() >= (tokens - 1) * out.token_stride + (last - out.first_row), "matmul: output too small");
     }
-    // SAFETY: the asserts above cover every row and token a tile reads.
+    // SAFETY: the asserts above cover every panel and token a tile touches.
     unsafe {
-        let mut o = rows.start;
-        while o + R1 <= rows.end {
-            let mut t = 0;
-            while t + TT <= tokens {
-                for sub in (0..R1).step_by(TR) {
-                    let acc = tile::<V, W, TR, TT>(w, x, inputs, o + sub, t);
-                    finish::<V, TR, TT>(&acc, bias, o + sub, t, out);
-                }
-                t += TT;
+        let mut t = 0;
+        while t < tokens {
+            let n = (tokens - t).min(MT);
+            match n {
+                1 => run_tokens::<V, W, P1, 1>(w, m, x, t, &panels, out),
+                2 => run_tokens::<V, W, PM, 2>(w, m, x, t, &panels, out),
+                3 => run_tokens::<V, W, PM, 3>(w, m, x, t, &panels, out),
+                4 => run_tokens::<V, W, PM, 4>(w, m, x, t, &panels, out),
+                5 => run_tokens::<V, W, PM, 5>(w, m, x, t, &panels, out),
+                _ => run_tokens::<V, W, PM, 6>(w, m, x, t, &panels, out),
             }
-            while t < tokens {
-                let acc = tile::<V, W, R1, 1>(w, x, inputs, o, t);
-                finish::<V, R1, 1>(&acc, bias, o, t, out);
-                t += 1;
-            }
-            o += R1;
-        }
-        while o < rows.end {
-            for t in 0..tokens {
-                let acc = tile::<V, W, 1, 1>(w, x, inputs, o, t);
-                finish::<V, 1, 1>(&acc, bias, o, t, out);
-            }
-            o += 1;
+            t += n;
         }
     }
 }
 
-pub(crate) fn matmul_scalar<W: WeightElem>(w: &[W], bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
+pub(crate) fn matmul_scalar<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
     // SAFETY: the portable path needs no CPU feature.
-    unsafe { matmul_rows::<Scalar16, W, 4, 2, 2>(w, bias, inputs, x, tokens, rows, out) }
+    unsafe { matmul_panels::<Scalar16, W, 2, 1, 2>(w, m, x, tokens, panels, out) }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -168,26 +160,32 @@ mod x86 {
     use super::*;
     use crate::tensor::simd::{Avx2x2, Avx512};
 
+    /// 16 ymm registers, two per 16-lane vector: 4 panels × 1 token or 1 × 4 keep 8
+    /// accumulator registers.
+    ///
     /// # Safety
     /// The CPU has AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn matmul_avx2<W: WeightElem>(w: &[W], bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
+    pub(crate) unsafe fn matmul_avx2<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
         // SAFETY: forwarded contract.
-        unsafe { matmul_rows::<Avx2x2, W, 4, 2, 2>(w, bias, inputs, x, tokens, rows, out) }
+        unsafe { matmul_panels::<Avx2x2, W, 4, 1, 4>(w, m, x, tokens, panels, out) }
     }
 
+    /// 32 zmm registers: 8 panels × 1 token, or 4 panels × 6 tokens (24 accumulators, 4
+    /// weight vectors, 1 broadcast).
+    ///
     /// # Safety
     /// The CPU has AVX-512 F, VL, BW and DQ.
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-    pub(crate) unsafe fn matmul_avx512<W: WeightElem>(w: &[W], bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
+    pub(crate) unsafe fn matmul_avx512<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
         // SAFETY: forwarded contract.
-        unsafe { matmul_rows::<Avx512, W, 16, 4, 4>(w, bias, inputs, x, tokens, rows, out) }
+        unsafe { matmul_panels::<Avx512, W, 8, 4, 6>(w, m, x, tokens, panels, out) }
     }
 }
 
+/// 32 q registers, four per 16-lane vector: 4 panels × 1 token, 1 × 6.
 #[cfg(target_arch = "aarch64")]
-pub(crate) fn matmul_neon<W: WeightElem>(w: &[W], bias: Option<&[f32]>, inputs: usize, x: &[f32], tokens: usize, rows: Range<usize>, out: &mut Out) {
-    // SAFETY: NEON is part of every aarch64 target. 32 q-registers: 4 x 1 and 2 x 2 tiles keep
-    // 16 accumulator registers.
-    unsafe { matmul_rows::<crate::tensor::simd::Neon4, W, 4, 2, 2>(w, bias, inputs, x, tokens, rows, out) }
+pub(crate) fn matmul_neon<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
+    // SAFETY: NEON is part of every aarch64 target.
+    unsafe { matmul_panels::<crate::tensor::simd::Neon4, W, 4, 1, 6>(w, m, x, tokens, panels, out) }
 }

@@ -10,6 +10,7 @@ pub mod compute;
 pub mod kernels;
 mod matmul;
 pub mod math;
+pub mod packed;
 mod simd;
 
 /// A contiguous, row-major f32 tensor.

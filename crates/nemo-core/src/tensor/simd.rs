@@ -2,16 +2,14 @@
 //! `matmul.rs` are written once and compiled once per path.
 //!
 //! Every implementation computes the same thing lane by lane: `fma` is a fused multiply-add
-//! (one rounding) and `reduce16` sums each of sixteen accumulators by the same fixed tree as
-//! [`super::kernels::reduce`] (lane i + lane i+8, then +4, +2, +1). Float addition is
-//! commutative, so a shuffle network that forms the same pairs gives the same bits.
+//! (one rounding), `add` one IEEE addition; lanes never mix.
 
 // SIMD intrinsics are `unsafe`; every function here is only reached through a path that
 // `Path::detect`/`Path::available` saw the CPU support, and every pointer comes from a slice
 // whose length the caller checked (see `matmul.rs`).
 #![allow(unsafe_code)]
 
-use super::kernels::{LANES, reduce};
+use super::kernels::LANES;
 
 /// A weight element: f32, or bf16 (the upper half of an f32) converted exactly on load.
 pub(crate) trait WeightElem: Copy + Send + Sync {
@@ -54,20 +52,8 @@ pub(crate) trait Lanes16: Copy {
     unsafe fn load_bf16(p: *const u16) -> Self;
     unsafe fn fma(a: Self, b: Self, acc: Self) -> Self;
     unsafe fn store(self, p: *mut f32);
-
-    /// `out[k] = tree-sum of acc[k]'s lanes` for every k.
-    ///
-    /// # Safety
-    /// As above; `out.len() == acc.len()`.
-    #[inline(always)]
-    unsafe fn reduce_all(acc: &[Self], out: &mut [f32]) {
-        for (a, o) in acc.iter().zip(out.iter_mut()) {
-            let mut lanes = [0.0f32; LANES];
-            // SAFETY: `lanes` holds 16 floats.
-            unsafe { a.store(lanes.as_mut_ptr()) };
-            *o = reduce(&lanes);
-        }
-    }
+    unsafe fn splat(v: f32) -> Self;
+    unsafe fn add(a: Self, b: Self) -> Self;
 }
 
 /// The portable path: plain arrays, `f32::mul_add` (correctly rounded everywhere).
@@ -92,6 +78,14 @@ impl Lanes16 for Scalar16 {
     #[inline(always)]
     unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
         Scalar16(std::array::from_fn(|l| a.0[l].mul_add(b.0[l], acc.0[l])))
+    }
+    #[inline(always)]
+    unsafe fn splat(v: f32) -> Self {
+        Scalar16([v; LANES])
+    }
+    #[inline(always)]
+    unsafe fn add(a: Self, b: Self) -> Self {
+        Scalar16(std::array::from_fn(|l| a.0[l] + b.0[l]))
     }
     #[inline(always)]
     unsafe fn store(self, p: *mut f32) {
@@ -141,6 +135,16 @@ mod x86 {
             unsafe { Avx2x2(_mm256_fmadd_ps(a.0, b.0, acc.0), _mm256_fmadd_ps(a.1, b.1, acc.1)) }
         }
         #[inline(always)]
+        unsafe fn splat(v: f32) -> Self {
+            // SAFETY: AVX checked by the caller.
+            unsafe { Avx2x2(_mm256_set1_ps(v), _mm256_set1_ps(v)) }
+        }
+        #[inline(always)]
+        unsafe fn add(a: Self, b: Self) -> Self {
+            // SAFETY: AVX checked by the caller.
+            unsafe { Avx2x2(_mm256_add_ps(a.0, b.0), _mm256_add_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
         unsafe fn store(self, p: *mut f32) {
             // SAFETY: 16 writable floats at `p`.
             unsafe {
@@ -180,41 +184,15 @@ mod x86 {
             // SAFETY: 16 writable floats at `p`.
             unsafe { _mm512_storeu_ps(p, self.0) }
         }
-
         #[inline(always)]
-        unsafe fn reduce_all(acc: &[Self], out: &mut [f32]) {
-            if acc.len() != 16 || out.len() != 16 {
-                for (a, o) in acc.iter().zip(out.iter_mut()) {
-                    let mut lanes = [0.0f32; 16];
-                    // SAFETY: `lanes` holds 16 floats.
-                    unsafe { a.store(lanes.as_mut_ptr()) };
-                    *o = super::reduce(&lanes);
-                }
-                return;
-            }
-            // SAFETY: AVX-512F checked; `out` holds 16 floats.
-            unsafe {
-                let v: [__m512; 16] = std::array::from_fn(|k| acc[k].0);
-                // Width 8: [a0..8 + a8..16 | b0..8 + b8..16] for pairs (a, b) = (v[2k], v[2k+1]).
-                let s: [__m512; 8] = std::array::from_fn(|k| {
-                    let (a, b) = (v[2 * k], v[2 * k + 1]);
-                    _mm512_add_ps(_mm512_shuffle_f32x4::<0x44>(a, b), _mm512_shuffle_f32x4::<0xEE>(a, b))
-                });
-                // Width 4: 128-bit lane q of u[k] holds accumulator 4k + q's four partials.
-                let u: [__m512; 4] = std::array::from_fn(|k| {
-                    let (c, d) = (s[2 * k], s[2 * k + 1]);
-                    _mm512_add_ps(_mm512_shuffle_f32x4::<0x88>(c, d), _mm512_shuffle_f32x4::<0xDD>(c, d))
-                });
-                // Width 2, then 1, within 128-bit lanes.
-                let w: [__m512; 2] = std::array::from_fn(|k| {
-                    let (e, f) = (u[2 * k], u[2 * k + 1]);
-                    _mm512_add_ps(_mm512_shuffle_ps::<0x44>(e, f), _mm512_shuffle_ps::<0xEE>(e, f))
-                });
-                let r = _mm512_add_ps(_mm512_shuffle_ps::<0x88>(w[0], w[1]), _mm512_shuffle_ps::<0xDD>(w[0], w[1]));
-                // Lane 4q + j now holds accumulator 4j + q: gather into accumulator order.
-                let order = _mm512_setr_epi32(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
-                _mm512_storeu_ps(out.as_mut_ptr(), _mm512_permutexvar_ps(order, r));
-            }
+        unsafe fn splat(v: f32) -> Self {
+            // SAFETY: AVX-512F checked.
+            unsafe { Avx512(_mm512_set1_ps(v)) }
+        }
+        #[inline(always)]
+        unsafe fn add(a: Self, b: Self) -> Self {
+            // SAFETY: AVX-512F checked.
+            unsafe { Avx512(_mm512_add_ps(a.0, b.0)) }
         }
     }
 }
@@ -260,6 +238,16 @@ mod arm {
         unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
             // SAFETY: NEON; `vfmaq_f32(c, a, b)` = c + a·b with one rounding.
             unsafe { Neon4(std::array::from_fn(|k| vfmaq_f32(acc.0[k], a.0[k], b.0[k]))) }
+        }
+        #[inline(always)]
+        unsafe fn splat(v: f32) -> Self {
+            // SAFETY: NEON.
+            unsafe { Neon4([vdupq_n_f32(v); 4]) }
+        }
+        #[inline(always)]
+        unsafe fn add(a: Self, b: Self) -> Self {
+            // SAFETY: NEON.
+            unsafe { Neon4(std::array::from_fn(|k| vaddq_f32(a.0[k], b.0[k]))) }
         }
         #[inline(always)]
         unsafe fn store(self, p: *mut f32) {

@@ -1,0 +1,143 @@
+//! A weight matrix packed for the kernels: PyTorch's [out, in] rows regrouped into panels of
+//! 16 outputs, each panel stored input by input (`panel[p][k][l] = W[16p + l, k]`), so one
+//! 16-lane load holds one input's weight for 16 outputs and a frame streams every panel front
+//! to back. Outputs past the last multiple of 16 are padded with zero weights (computed,
+//! never written).
+
+use super::kernels::LANES;
+
+#[derive(Debug, Clone, PartialEq)]
+enum Data {
+    F32(Vec<f32>),
+    /// Round-to-nearest-even upper halves of the f32 weights.
+    Bf16(Vec<u16>),
+}
+
+/// `W` [out, in] and `b` [out], packed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackedMatrix {
+    data: Data,
+    /// [panels × 16], zero-padded.
+    bias: Vec<f32>,
+    inputs: usize,
+    outputs: usize,
+}
+
+/// What the kernels read: a borrowed [`PackedMatrix`].
+#[derive(Debug, Clone, Copy)]
+pub struct PackedRef<'a> {
+    pub(crate) data: PackedData<'a>,
+    pub(crate) bias: &'a [f32],
+    pub inputs: usize,
+    pub outputs: usize,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum PackedData<'a> {
+    F32(&'a [f32]),
+    Bf16(&'a [u16]),
+}
+
+impl PackedRef<'_> {
+    pub fn panels(&self) -> usize {
+        self.outputs.div_ceil(LANES)
+    }
+}
+
+/// f32 → bf16 by round to nearest, ties to even (what `torch.Tensor.bfloat16()` does); NaN
+/// stays NaN.
+pub fn f32_to_bf16(v: f32) -> u16 {
+    let bits = v.to_bits();
+    if v.is_nan() {
+        return ((bits >> 16) | 0x40) as u16;
+    }
+    let round = 0x7FFF + ((bits >> 16) & 1);
+    (bits.wrapping_add(round) >> 16) as u16
+}
+
+impl PackedMatrix {
+    /// From row-major `w` [outputs, inputs] and `bias` [outputs] (lengths checked by the
+    /// caller's shapes; a short slice panics, a programming error).
+    pub fn from_rows(w: &[f32], bias: &[f32], outputs: usize, inputs: usize) -> Self {
+        assert_eq!(w.len(), outputs * inputs, "weight is not [out, in]");
+        assert_eq!(bias.len(), outputs, "bias is not [out]");
+        let panels = outputs.div_ceil(LANES);
+        let mut data = vec![0.0f32; panels * inputs * LANES];
+        for o in 0..outputs {
+            let (p, l) = (o / LANES, o % LANES);
+            for k in 0..inputs {
+                data[(p * inputs + k) * LANES + l] = w[o * inputs + k];
+            }
+        }
+        let mut padded = vec![0.0f32; panels * LANES];
+        padded[..outputs].copy_from_slice(bias);
+        Self { data: Data::F32(data), bias: padded, inputs, outputs }
+    }
+
+    /// The same matrix with its weights rounded to bf16 (the bias stays f32).
+    pub fn to_bf16(&self) -> Self {
+        let data = match &self.data {
+            Data::F32(d) => Data::Bf16(d.iter().map(|v| f32_to_bf16(*v)).collect()),
+            Data::Bf16(d) => Data::Bf16(d.clone()),
+        };
+        Self { data, ..self.clone() }
+    }
+
+    pub fn inputs(&self) -> usize {
+        self.inputs
+    }
+
+    pub fn outputs(&self) -> usize {
+        self.outputs
+    }
+
+    pub fn view(&self) -> PackedRef<'_> {
+        let data = match &self.data {
+            Data::F32(d) => PackedData::F32(d),
+            Data::Bf16(d) => PackedData::Bf16(d),
+        };
+        PackedRef { data, bias: &self.bias, inputs: self.inputs, outputs: self.outputs }
+    }
+
+    /// Bytes one product streams (weights as stored, f32 bias).
+    pub fn weight_bytes(&self) -> usize {
+        let per = match self.data {
+            Data::F32(_) => 4,
+            Data::Bf16(_) => 2,
+        };
+        per * self.inputs * self.outputs + 4 * self.outputs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bf16_rounds_to_nearest_even() {
+        assert_eq!(f32_to_bf16(1.0), 0x3F80);
+        // 1 + 2^-8 is halfway between bf16 1.0 and 1.0078125: ties to even (1.0).
+        assert_eq!(f32_to_bf16(f32::from_bits(0x3F80_8000)), 0x3F80);
+        // Just above halfway rounds up.
+        assert_eq!(f32_to_bf16(f32::from_bits(0x3F80_8001)), 0x3F81);
+        // Halfway with an odd lower bit rounds up to even.
+        assert_eq!(f32_to_bf16(f32::from_bits(0x3F81_8000)), 0x3F82);
+        assert_eq!(f32_to_bf16(-2.5), 0xC020);
+        assert!(f32::from_bits(u32::from(f32_to_bf16(f32::NAN)) << 16).is_nan());
+        assert_eq!(f32_to_bf16(f32::INFINITY), 0x7F80);
+    }
+
+    #[test]
+    fn packing_puts_each_weight_in_its_panel_lane() {
+        let (outputs, inputs) = (19, 3);
+        let w: Vec<f32> = (0..outputs * inputs).map(|i| i as f32).collect();
+        let m = PackedMatrix::from_rows(&w, &vec![0.5; outputs], outputs, inputs);
+        let PackedData::F32(d) = m.view().data else { panic!("f32") };
+        assert_eq!(d.len(), 2 * inputs * LANES);
+        // Output 17 = panel 1, lane 1; input 2.
+        assert_eq!(d[(inputs + 2) * LANES + 1], w[17 * inputs + 2]);
+        // Padding outputs 19..32 are zero.
+        assert_eq!(d[(inputs + 2) * LANES + 5], 0.0);
+        assert_eq!(m.view().bias.len(), 32);
+    }
+}
