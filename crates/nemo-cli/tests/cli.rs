@@ -176,3 +176,37 @@ fn log_info_rejects_a_truncated_last_line() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains(&format!("{}:{}: truncated last line", path.display(), lines.len())), "{stderr}");
 }
+
+fn weights() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/nemo.pt")
+}
+
+#[test]
+fn bench_writes_its_medians_for_threads_batches_and_bf16() {
+    for (extra, batch) in [(vec!["--threads", "2"], 1), (vec!["--batch", "3", "--bf16"], 3)] {
+        let json = temp(&format!("bench-{batch}.json"));
+        let out = nemo()
+            .args(["bench", "--weights"])
+            .arg(weights())
+            .args(["--frames", "20"])
+            .args(&extra)
+            .arg("--json")
+            .arg(&json)
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("{e}"));
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+        for key in ["step_us_median", "floor_us", "frames"] {
+            assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key} in {text}");
+        }
+        assert_eq!(v["batch"].as_u64(), Some(batch));
+    }
+}
+
+#[test]
+fn bench_refuses_zero_threads() {
+    let out = nemo().args(["bench", "--weights"]).arg(weights()).args(["--threads", "0"]).output().unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--threads and --batch must be at least 1"));
+}
