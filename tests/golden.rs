@@ -259,12 +259,13 @@ fn threads_and_batching_never_change_a_bit() {
             session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
             assert!(same_bits(&run_session(&mut session, &t, 0..frames), &reference), "{path:?}: {threads} threads differ from 1");
         }
-        // Seven streams, each starting at its own frame of the fixture (other inputs, other
-        // hands visible), stepped together on 1 and 2 threads, against each stream alone.
-        let streams = 7;
-        let start = |k: usize| k * 97;
+        // Nine streams, each starting at its own frame of the fixture (other inputs, other
+        // hands visible), stepped together on 1 thread, 2 (split by streams: 5 + 4) and 3
+        // (split per product), against each stream alone.
+        let streams = 9;
+        let start = |k: usize| k * 89;
         let alone: Vec<Vec<f32>> = (0..streams).map(|k| run_session(&mut Session::with_path(&model, path), &t, start(k)..start(k) + frames)).collect();
-        for threads in [1, 2] {
+        for threads in [1, 2, 3] {
             let mut batch = SessionBatch::with_path(&model, path, streams);
             batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
             let mut got = vec![Vec::new(); streams];
@@ -345,5 +346,38 @@ fn outputs_have_the_recorded_bits_on_every_cpu() {
     assert_eq!(want["weights_fnv1a64"].as_str(), Some(weights_fp.as_str()), "weights/nemo.pt changed since the bits were recorded: rerun with NEMO_BLESS=1");
     for (path, fp) in KernelPath::available().into_iter().zip(&got) {
         assert_eq!(want["outputs_fnv1a64"].as_str(), Some(fp.as_str()), "{path:?} gives other bits than recorded");
+    }
+}
+
+#[test]
+fn resetting_one_stream_of_a_split_batch_restarts_that_stream_only() {
+    let (t, _) = fixture("nemo_ht_long.safetensors");
+    let model = model();
+    let (streams, frames, reset_at, which) = (9, 60, 30, 6);
+    let mut batch = SessionBatch::new(&model, streams);
+    batch.set_threads(2).unwrap_or_else(|e| panic!("{e}"));
+    let mut got = vec![Vec::new(); streams];
+    for f in 0..frames {
+        if f == reset_at {
+            batch.reset(which);
+        }
+        let inputs: Vec<_> = (0..streams).map(|k| frame_inputs(&t, k * 50 + f)).collect();
+        let features: Vec<[f32; 90]> = inputs.iter().map(|i| i.0).collect();
+        let observed: Vec<[bool; 2]> = inputs.iter().map(|i| i.1).collect();
+        for (k, o) in batch.step_features(&features, &observed).unwrap_or_else(|e| panic!("{e}")).iter().enumerate() {
+            got[k].extend_from_slice(&o.pose);
+        }
+    }
+    for k in 0..streams {
+        let mut alone = Session::new(&model);
+        let mut want = Vec::new();
+        for f in 0..frames {
+            if f == reset_at && k == which {
+                alone.reset();
+            }
+            let (features, observed) = frame_inputs(&t, k * 50 + f);
+            want.extend_from_slice(&alone.step_features(&features, observed, None).pose);
+        }
+        assert!(same_bits(&got[k], &want), "stream {k}");
     }
 }
