@@ -46,6 +46,7 @@ impl MultiheadAttention {
         assert!(tokens <= MAX_TOKENS, "attention over {tokens} tokens (at most {MAX_TOKENS})");
         let heads = self.heads;
         let path = c.path;
+        #[allow(clippy::needless_range_loop)]
         let sequence = |(qkv, mixed): (&[f32], &mut [f32])| {
             let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
             let mut scores = [0.0f32; MAX_TOKENS];
