@@ -5,7 +5,7 @@
 
 use super::{Linear, Scope};
 use crate::tensor::compute::Compute;
-use crate::tensor::math::{sigmoid, tanh};
+use crate::tensor::elementwise::gru_update_on;
 
 /// Rows from which the gates are worth spreading over threads.
 const PARALLEL_ROWS: usize = 8;
@@ -52,14 +52,8 @@ impl GruCell {
         let (gi, gh) = (&mut s.gi[..rows * 3 * n], &mut s.gh[..rows * 3 * n]);
         self.ih.forward_tokens(c, x, rows, gi);
         self.hh.forward_tokens(c, h, rows, gh);
-        let gates = |(h, (gi, gh)): (&mut [f32], (&[f32], &[f32]))| {
-            for k in 0..n {
-                let r = sigmoid(gi[k] + gh[k]);
-                let z = sigmoid(gi[n + k] + gh[n + k]);
-                let cand = tanh(gi[2 * n + k] + r * gh[2 * n + k]);
-                h[k] = (1.0 - z) * cand + z * h[k];
-            }
-        };
+        let path = c.path;
+        let gates = |(h, (gi, gh)): (&mut [f32], (&[f32], &[f32]))| gru_update_on(path, h, gi, gh);
         let h = &mut h[..rows * n];
         if c.threads > 1 && rows >= PARALLEL_ROWS {
             // Elementwise: which thread does a row changes nothing.

@@ -10,7 +10,7 @@ const LOG2_E: f32 = std::f32::consts::LOG2_E;
 const ROUNDER: f32 = 12_582_912.0;
 
 /// e^r for |r| ≤ ln2/2: Taylor to degree 7 in Horner form.
-#[inline]
+#[inline(always)]
 fn exp_reduced(r: f32) -> f32 {
     let mut p = 1.0 / 5040.0;
     p = p * r + 1.0 / 720.0;
@@ -23,63 +23,57 @@ fn exp_reduced(r: f32) -> f32 {
 }
 
 /// e^x. Saturates to +inf above 88.72 and to 0 below −103.97; NaN stays NaN.
-#[inline]
+///
+/// Branch-free (the special cases are selected after the arithmetic, which runs on x clamped
+/// to [−104, 89] — equal to x wherever its result is kept), so loops over it vectorise; the
+/// operations and their order are the same in every lane, so the bits are too.
+#[inline(always)]
 pub fn exp(x: f32) -> f32 {
-    if x.is_nan() {
-        return x;
-    }
-    if x > 88.72 {
-        return f32::INFINITY;
-    }
-    if x < -103.97 {
-        return 0.0;
-    }
+    let xc = x.max(-104.0).min(89.0);
     // Round to nearest (ties to even) by the 1.5·2^23 trick: exact for |t| < 2^22.
-    let t = x * LOG2_E;
+    let t = xc * LOG2_E;
     let n = (t + ROUNDER) - ROUNDER;
-    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let r = (xc - n * LN2_HI) - n * LN2_LO;
     let p = exp_reduced(r);
     // 2^n in two steps so subnormal results (n < −126) stay exact.
     let n = n as i32;
-    let (a, b) = if n < -126 { (n + 64, -64) } else if n > 127 { (n - 1, 1) } else { (n, 0) };
-    p * f32::from_bits(((a + 127) as u32) << 23) * f32::from_bits(((b + 127) as u32) << 23)
+    let a = if n < -126 { n + 64 } else if n > 127 { n - 1 } else { n };
+    let b = if n < -126 { -64 } else if n > 127 { 1 } else { 0 };
+    let v = p * f32::from_bits(((a + 127) as u32) << 23) * f32::from_bits(((b + 127) as u32) << 23);
+    let v = if x > 88.72 { f32::INFINITY } else { v };
+    let v = if x < -103.97 { 0.0 } else { v };
+    if x.is_nan() { x } else { v }
 }
 
-/// e^x − 1, accurate near 0.
-#[inline]
+/// e^x − 1, accurate near 0 (both branches computed, one selected: branch-free).
+#[inline(always)]
 pub fn expm1(x: f32) -> f32 {
-    if x.abs() < 0.35 {
-        // Taylor to degree 9: the truncation error is below 2e-9 relative at |x| = 0.35.
-        let mut p = 1.0 / 362_880.0;
-        p = p * x + 1.0 / 40_320.0;
-        p = p * x + 1.0 / 5040.0;
-        p = p * x + 1.0 / 720.0;
-        p = p * x + 1.0 / 120.0;
-        p = p * x + 1.0 / 24.0;
-        p = p * x + 1.0 / 6.0;
-        p = p * x + 0.5;
-        p = p * x + 1.0;
-        p * x
-    } else {
-        exp(x) - 1.0
-    }
+    // Taylor to degree 9: the truncation error is below 2e-9 relative at |x| = 0.35.
+    let mut p = 1.0 / 362_880.0;
+    p = p * x + 1.0 / 40_320.0;
+    p = p * x + 1.0 / 5040.0;
+    p = p * x + 1.0 / 720.0;
+    p = p * x + 1.0 / 120.0;
+    p = p * x + 1.0 / 24.0;
+    p = p * x + 1.0 / 6.0;
+    p = p * x + 0.5;
+    p = p * x + 1.0;
+    let small = p * x;
+    let big = exp(x) - 1.0;
+    if x.abs() < 0.35 { small } else { big }
 }
 
 /// tanh(x) = expm1(2x) / (expm1(2x) + 2); ±1 beyond |x| = 9.1 (where f32 tanh rounds to 1).
-#[inline]
+#[inline(always)]
 pub fn tanh(x: f32) -> f32 {
-    if x.is_nan() {
-        return x;
-    }
-    if x.abs() > 9.1 {
-        return 1.0f32.copysign(x);
-    }
     let e = expm1(2.0 * x);
-    e / (e + 2.0)
+    let v = e / (e + 2.0);
+    let v = if x.abs() > 9.1 { 1.0f32.copysign(x) } else { v };
+    if x.is_nan() { x } else { v }
 }
 
 /// The logistic sigmoid 1 / (1 + e^−x).
-#[inline]
+#[inline(always)]
 pub fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + exp(-x))
 }
@@ -98,6 +92,70 @@ mod tests {
             worst = worst.max((got - want).abs() / scale);
         }
         worst
+    }
+
+    /// The functions as first written, with early returns (session 1): the branch-free ones
+    /// must give exactly their bits, on a sweep of every 61st f32 bit pattern (NaNs,
+    /// infinities, subnormals, both signs included).
+    mod branchy {
+        use super::super::{LN2_HI, LN2_LO, LOG2_E, ROUNDER, exp_reduced};
+
+        pub fn exp(x: f32) -> f32 {
+            if x.is_nan() {
+                return x;
+            }
+            if x > 88.72 {
+                return f32::INFINITY;
+            }
+            if x < -103.97 {
+                return 0.0;
+            }
+            let t = x * LOG2_E;
+            let n = (t + ROUNDER) - ROUNDER;
+            let r = (x - n * LN2_HI) - n * LN2_LO;
+            let p = exp_reduced(r);
+            let n = n as i32;
+            let (a, b) = if n < -126 { (n + 64, -64) } else if n > 127 { (n - 1, 1) } else { (n, 0) };
+            p * f32::from_bits(((a + 127) as u32) << 23) * f32::from_bits(((b + 127) as u32) << 23)
+        }
+
+        pub fn expm1(x: f32) -> f32 {
+            if x.abs() < 0.35 {
+                let mut p = 1.0 / 362_880.0;
+                p = p * x + 1.0 / 40_320.0;
+                p = p * x + 1.0 / 5040.0;
+                p = p * x + 1.0 / 720.0;
+                p = p * x + 1.0 / 120.0;
+                p = p * x + 1.0 / 24.0;
+                p = p * x + 1.0 / 6.0;
+                p = p * x + 0.5;
+                p = p * x + 1.0;
+                p * x
+            } else {
+                exp(x) - 1.0
+            }
+        }
+
+        pub fn tanh(x: f32) -> f32 {
+            if x.is_nan() {
+                return x;
+            }
+            if x.abs() > 9.1 {
+                return 1.0f32.copysign(x);
+            }
+            let e = expm1(2.0 * x);
+            e / (e + 2.0)
+        }
+    }
+
+    #[test]
+    fn branch_free_functions_give_the_branchy_bits() {
+        for bits in (0..=u32::MAX).step_by(61) {
+            let x = f32::from_bits(bits);
+            assert_eq!(exp(x).to_bits(), branchy::exp(x).to_bits(), "exp({x:e})");
+            assert_eq!(expm1(x).to_bits(), branchy::expm1(x).to_bits(), "expm1({x:e})");
+            assert_eq!(tanh(x).to_bits(), branchy::tanh(x).to_bits(), "tanh({x:e})");
+        }
     }
 
     #[test]

@@ -7,6 +7,7 @@
 //! and thread count.
 
 pub mod compute;
+pub mod elementwise;
 pub mod kernels;
 mod matmul;
 pub mod math;

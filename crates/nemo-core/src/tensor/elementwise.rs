@@ -1,0 +1,84 @@
+//! Element-wise work that is worth vectorising: the GRU update (two sigmoids and a tanh per
+//! hidden unit). The functions of `math.rs` are branch-free, so the loop below vectorises
+//! when it is compiled for a wider instruction set; each lane runs the same IEEE operations
+//! in the same order (Rust never fuses a multiply and an add on its own), so every path gives
+//! the scalar bits.
+
+// `#[target_feature]` functions are `unsafe` to call; each call sits behind the `Path` the CPU
+// was checked for.
+#![allow(unsafe_code)]
+
+use super::kernels::Path;
+use super::math::{sigmoid, tanh};
+
+/// `h' = (1 − z) ⊙ n + z ⊙ h` with `r = σ(gi_r + gh_r)`, `z = σ(gi_z + gh_z)`,
+/// `n = tanh(gi_n + r ⊙ gh_n)`: PyTorch's GRUCell, one row. `gi`, `gh` are [3·H] (r, z, n).
+#[inline(always)]
+fn update(h: &mut [f32], gi: &[f32], gh: &[f32]) {
+    let n = h.len();
+    let (gi_r, gi) = gi.split_at(n);
+    let (gi_z, gi_n) = gi.split_at(n);
+    let (gh_r, gh) = gh.split_at(n);
+    let (gh_z, gh_n) = gh.split_at(n);
+    for k in 0..n {
+        let r = sigmoid(gi_r[k] + gh_r[k]);
+        let z = sigmoid(gi_z[k] + gh_z[k]);
+        let cand = tanh(gi_n[k] + r * gh_n[k]);
+        h[k] = (1.0 - z) * cand + z * h[k];
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn update_avx2(h: &mut [f32], gi: &[f32], gh: &[f32]) {
+    update(h, gi, gh);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+fn update_avx512(h: &mut [f32], gi: &[f32], gh: &[f32]) {
+    update(h, gi, gh);
+}
+
+/// One GRU row's update on `path`. Panics unless `gi.len() == gh.len() == 3 · h.len()`.
+pub fn gru_update_on(path: Path, h: &mut [f32], gi: &[f32], gh: &[f32]) {
+    assert!(gi.len() == 3 * h.len() && gh.len() == 3 * h.len(), "GRU update: gates are not [3 x hidden]");
+    match path {
+        // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2Fma => unsafe { update_avx2(h, gi, gh) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => unsafe { update_avx512(h, gi, gh) },
+        _ => update(h, gi, gh),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_path_gives_the_scalar_bits() {
+        // Pre-activations from −40 to 40 (saturating both ends), plus specials.
+        let hidden = 256;
+        let mut s = 7u32;
+        let mut next = || {
+            s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            ((s >> 8) as f32 / (1 << 24) as f32 - 0.5) * 80.0
+        };
+        let mut gi: Vec<f32> = (0..3 * hidden).map(|_| next()).collect();
+        let gh: Vec<f32> = (0..3 * hidden).map(|_| next() * 0.1).collect();
+        let h0: Vec<f32> = (0..hidden).map(|_| next() / 40.0).collect();
+        gi[3] = f32::NAN;
+        gi[hidden + 5] = f32::INFINITY;
+        gi[2 * hidden + 7] = f32::NEG_INFINITY;
+        gi[2 * hidden + 9] = 1e-30;
+        let mut want = h0.clone();
+        update(&mut want, &gi, &gh);
+        for path in Path::available() {
+            let mut got = h0.clone();
+            gru_update_on(path, &mut got, &gi, &gh);
+            assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{path:?}");
+        }
+    }
+}
