@@ -32,6 +32,9 @@ pub struct Args {
     /// Worker threads (clips run in parallel; each clip is one stream).
     #[arg(long, default_value_t = 2)]
     threads: usize,
+    /// Run with the weight matrices rounded to bf16 (what `nemo bench --bf16` times).
+    #[arg(long)]
+    bf16: bool,
 }
 
 /// Predicted local rotations and world joints of one prepared clip, streamed frame by frame.
@@ -55,7 +58,8 @@ pub fn predict(model: &HmdNemo, clip: &PreparedClip, scenario: Scenario, skeleto
 
 pub fn run(args: &Args) -> Result<()> {
     rayon::ThreadPoolBuilder::new().num_threads(args.threads).build_global().ok();
-    let model = HmdNemo::load(&args.weights)?;
+    let loaded = HmdNemo::load(&args.weights)?;
+    let model = if args.bf16 { loaded.to_bf16() } else { loaded };
     let skeleton = Skeleton::neutral();
     let clips = split_clips(&args.data, &args.split)?;
     let bar = ProgressBar::new(clips.len() as u64)
@@ -73,7 +77,7 @@ pub fn run(args: &Args) -> Result<()> {
     let frames = per_clip.iter().map(|(_, n)| n).sum();
     let metrics: Vec<Metrics> = per_clip.into_iter().map(|(m, _)| m).collect();
     let summary = mean_over_sequences(&metrics, frames);
-    let label = format!("{} ({}, Rust)", args.weights.display(), match args.scenario { Scenario::Mc => "MC", Scenario::Ht => "HT" });
+    let label = format!("{} ({}, Rust{})", args.weights.display(), match args.scenario { Scenario::Mc => "MC", Scenario::Ht => "HT" }, if args.bf16 { ", bf16 weights" } else { "" });
     print!("{}", markdown_table(&[(label, summary)]));
     println!("\n{} clips, {} frames", summary.clips, summary.frames);
     if let Some(path) = &args.json {
