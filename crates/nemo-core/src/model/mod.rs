@@ -1,11 +1,16 @@
-//! HMD-NeMo in Rust: the network (`network.rs`), loaded from the PyTorch checkpoint, and the
-//! streaming session engines call once per frame (`session.rs`).
+//! HMD-NeMo in Rust: the network (`network.rs`), loaded from the PyTorch checkpoint; the
+//! streaming session engines call once per frame (`session.rs`); many avatars at once
+//! (`batch.rs`); and what both share, each stream's signal side and network side
+//! (`engine.rs`).
 
+mod batch;
+mod engine;
 mod network;
 mod session;
 
 pub use network::{HmdNemo, LoadError, NetworkOutput, Trace};
-pub use session::{BatchSizeError, BodyPose, HEIGHT_ESTIMATE_FRAMES, Session, SessionBatch, UserHeight, body_pose_from_output, run_log};
+pub use batch::{BatchSizeError, SessionBatch};
+pub use session::{BodyPose, HEIGHT_ESTIMATE_FRAMES, Session, UserHeight, body_pose_from_output, run_log};
 
 /// Architecture constants (the Python model's `model.py`).
 pub const INPUTS: usize = 5;

@@ -1,0 +1,166 @@
+//! Many avatars stepped together: [`SessionBatch`].
+
+use std::sync::Arc;
+
+use glam::{Quat, Vec3};
+
+use super::engine::{Engine, Stream};
+use super::session::{BodyPose, UserHeight, body_pose_from_output};
+use super::{HmdNemo, NetworkOutput};
+use crate::headset::{HmdFrame, Pose6};
+use crate::tensor::kernels::Path;
+
+/// A frame count that does not match the batch.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("a batch of {streams} streams was given {given} frames")]
+pub struct BatchSizeError {
+    pub streams: usize,
+    pub given: usize,
+}
+
+/// Streams per thread from which a batch splits by streams (each thread steps its own
+/// contiguous share, with no synchronisation inside the frame) rather than per product.
+const STREAMS_PER_THREAD_TO_SPLIT: usize = 4;
+
+/// Many avatars stepped together (a crowd in a game): one frame of every stream per call.
+/// Each weight row is read once for all of them, so throughput grows with the batch; each
+/// stream's result is bit for bit what its own [`super::Session`] would give.
+#[derive(Debug, Clone)]
+pub struct SessionBatch<'m> {
+    model: &'m HmdNemo,
+    path: Path,
+    /// Contiguous shares of the streams, one per thread when the batch is split by streams
+    /// (`pool` runs them side by side), else one engine that splits each product.
+    parts: Vec<Engine<'m>>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    streams: Vec<Stream>,
+    encoded: Vec<[f32; 90]>,
+    observed: Vec<[bool; 2]>,
+    headings: Vec<Pose6>,
+    outputs: Vec<NetworkOutput>,
+    poses: Vec<BodyPose>,
+}
+
+impl<'m> SessionBatch<'m> {
+    pub fn new(model: &'m HmdNemo, streams: usize) -> Self {
+        Self::with_path(model, Path::detect(), streams)
+    }
+
+    pub fn with_path(model: &'m HmdNemo, path: Path, streams: usize) -> Self {
+        let stream = Stream::new();
+        Self {
+            model,
+            path,
+            parts: vec![Engine::new(model, path, streams)],
+            pool: None,
+            poses: vec![stream.pose; streams],
+            streams: vec![stream; streams],
+            encoded: vec![[0.0; 90]; streams],
+            observed: vec![[false; 2]; streams],
+            headings: vec![Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; streams],
+            outputs: vec![NetworkOutput::default(); streams],
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.streams.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.streams.is_empty()
+    }
+
+    /// Use `threads` threads: with at least 4 streams per thread each thread steps its own
+    /// share of the streams; otherwise each product is split. Either way the same bits.
+    /// Streams keep their state across the change only when the split stays the same, so call
+    /// this before the first frame.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+        let threads = threads.max(1);
+        let n = self.streams.len();
+        if threads > 1 && n >= STREAMS_PER_THREAD_TO_SPLIT * threads {
+            let chunk = n.div_ceil(threads);
+            self.parts = (0..n).step_by(chunk).map(|start| Engine::new(self.model, self.path, chunk.min(n - start))).collect();
+            self.pool = Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?));
+        } else {
+            let mut engine = Engine::new(self.model, self.path, n);
+            engine.set_threads(threads)?;
+            self.parts = vec![engine];
+            self.pool = None;
+        }
+        Ok(())
+    }
+
+    /// Stream `i`'s user height (`i` out of range: nothing happens).
+    pub fn set_user_height(&mut self, i: usize, height: UserHeight) {
+        if let Some(s) = self.streams.get_mut(i) {
+            s.set_user_height(height);
+        }
+    }
+
+    /// Start stream `i` over (`i` out of range: nothing happens).
+    pub fn reset(&mut self, i: usize) {
+        if let Some(s) = self.streams.get_mut(i) {
+            s.reset();
+            let mut first = 0;
+            for part in &mut self.parts {
+                let len = part.state.streams();
+                if i < first + len {
+                    part.state.reset(i - first);
+                    break;
+                }
+                first += len;
+            }
+        }
+    }
+
+    /// One 60 Hz frame of every stream, `frames[i]` for stream i → every body.
+    pub fn step(&mut self, frames: &[HmdFrame]) -> Result<&[BodyPose], BatchSizeError> {
+        self.check(frames.len())?;
+        for (i, (stream, frame)) in self.streams.iter_mut().zip(frames).enumerate() {
+            let (encoded, heading) = stream.encode(frame);
+            self.encoded[i] = encoded.features;
+            self.observed[i] = encoded.observed;
+            self.headings[i] = heading;
+        }
+        let (encoded, observed) = (std::mem::take(&mut self.encoded), std::mem::take(&mut self.observed));
+        self.run(&encoded, &observed);
+        (self.encoded, self.observed) = (encoded, observed);
+        for (i, stream) in self.streams.iter_mut().enumerate() {
+            stream.pose = body_pose_from_output(&self.outputs[i], &self.headings[i], &stream.skeleton, stream.scale);
+            self.poses[i] = stream.pose;
+        }
+        Ok(&self.poses)
+    }
+
+    /// Already-encoded features of every stream → the network's outputs.
+    pub fn step_features(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]]) -> Result<&[NetworkOutput], BatchSizeError> {
+        self.check(features.len())?;
+        self.check(observed.len())?;
+        self.run(features, observed);
+        Ok(&self.outputs)
+    }
+
+    fn run(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]]) {
+        let chunk = self.parts.first().map_or(1, |p| p.state.streams().max(1));
+        match &self.pool {
+            Some(pool) => {
+                use rayon::prelude::*;
+                let parts = &mut self.parts;
+                pool.install(|| parts.par_iter_mut().zip(features.par_chunks(chunk).zip(observed.par_chunks(chunk))).for_each(|(p, (f, o))| p.run(f, o, None)));
+            }
+            None => {
+                for (p, (f, o)) in self.parts.iter_mut().zip(features.chunks(chunk).zip(observed.chunks(chunk))) {
+                    p.run(f, o, None);
+                }
+            }
+        }
+        for (out, part) in self.outputs.chunks_mut(chunk).zip(&self.parts) {
+            out.clone_from_slice(&part.outputs);
+        }
+    }
+
+    fn check(&self, given: usize) -> Result<(), BatchSizeError> {
+        if given == self.streams.len() { Ok(()) } else { Err(BatchSizeError { streams: self.streams.len(), given }) }
+    }
+}
+

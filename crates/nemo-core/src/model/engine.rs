@@ -1,0 +1,136 @@
+//! The two halves every stream has: its signal side (`Stream`: user height, the headset
+//! signal's encoder, the skeleton it is posed on) and its network side (`Engine`: weights,
+//! kernels, threads, state, buffers), shared by [`super::Session`] and [`super::SessionBatch`].
+
+use std::sync::Arc;
+
+use glam::{Quat, Vec3};
+
+use super::network::{BatchState, Scratch};
+use super::session::{BodyPose, HEIGHT_ESTIMATE_FRAMES, UserHeight};
+use super::{HmdNemo, NetworkOutput, Trace};
+use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder};
+use crate::skeleton::Skeleton;
+use crate::tensor::compute::Compute;
+use crate::tensor::kernels::Path;
+
+/// One stream's signal side: its user's height, the encoder of the headset signal, and the
+/// skeleton the body is posed on.
+#[derive(Debug, Clone)]
+pub(crate) struct Stream {
+    pub(crate) height: UserHeight,
+    /// User height / neutral height, and the frames seen for the estimate.
+    pub(crate) scale: f32,
+    pub(crate) estimate_frames: usize,
+    pub(crate) neutral: Skeleton,
+    pub(crate) skeleton: Skeleton,
+    pub(crate) encoder: SignalEncoder,
+    pub(crate) pose: BodyPose,
+}
+
+impl Stream {
+    pub(crate) fn new() -> Self {
+        let skeleton = Skeleton::neutral();
+        let rest = crate::motion::Pose::rest(&skeleton);
+        Self {
+            height: UserHeight::Neutral,
+            scale: 1.0,
+            estimate_frames: 0,
+            neutral: skeleton.clone(),
+            encoder: SignalEncoder::new(crate::dataset::CANONICAL_FPS),
+            pose: BodyPose {
+                local_rotations: rest.local_rotations,
+                root_m: rest.root_m,
+                joints_m: skeleton.rest_positions_m(),
+                hand_forecasts: [Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; 2],
+            },
+            skeleton,
+        }
+    }
+
+    pub(crate) fn set_user_height(&mut self, height: UserHeight) {
+        self.height = height;
+        self.estimate_frames = 0;
+        self.set_scale(match height {
+            UserHeight::Given(h) if h.is_finite() && h > 0.5 && h < 2.6 => h / self.neutral.height_m(),
+            _ => 1.0,
+        });
+    }
+
+    pub(crate) fn set_scale(&mut self, scale: f32) {
+        self.scale = scale;
+        self.skeleton = self.neutral.scaled(scale);
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.encoder.reset();
+        if self.height == UserHeight::Estimate {
+            self.estimate_frames = 0;
+            self.set_scale(1.0);
+        }
+    }
+
+    /// The frame onto the canonical body, encoded; and the heading frame (scaled back to
+    /// the user) to pose the output in.
+    pub(crate) fn encode(&mut self, frame: &HmdFrame) -> (EncodedFrame, Pose6) {
+        if self.height == UserHeight::Estimate && self.estimate_frames < HEIGHT_ESTIMATE_FRAMES {
+            let eyes = self.neutral.rest_positions_m()[crate::skeleton::joint::HEAD].y + crate::headset::EYES_FROM_HEAD_JOINT_M.y;
+            let height = frame.head.position_m.y / (eyes / self.neutral.height_m());
+            let scale = (height / self.neutral.height_m()).clamp(0.6, 1.4);
+            if self.estimate_frames == 0 || scale > self.scale {
+                self.set_scale(scale);
+            }
+            self.estimate_frames += 1;
+        }
+        // The signal onto the canonical body: positions scale about the stage origin (the
+        // heading frame removes where on the floor the user stands; height is from the floor).
+        let inv = 1.0 / self.scale;
+        let scaled = |p: Pose6| Pose6 { rotation: p.rotation, position_m: p.position_m * inv };
+        let canonical = HmdFrame { head: scaled(frame.head), left_hand: frame.left_hand.map(scaled), right_hand: frame.right_hand.map(scaled) };
+        let encoded = self.encoder.encode(&canonical);
+        // Back onto the user: positions scale with the body.
+        let heading = Pose6 { rotation: encoded.heading.rotation, position_m: encoded.heading.position_m * self.scale };
+        (encoded, heading)
+    }
+}
+
+/// The network side of one or many streams: weights, kernels, threads, state, buffers.
+#[derive(Debug, Clone)]
+pub(crate) struct Engine<'m> {
+    pub(crate) model: &'m HmdNemo,
+    pub(crate) compute: Compute,
+    pub(crate) pool: Option<Arc<rayon::ThreadPool>>,
+    pub(crate) state: BatchState,
+    pub(crate) scratch: Scratch,
+    pub(crate) outputs: Vec<NetworkOutput>,
+}
+
+impl<'m> Engine<'m> {
+    pub(crate) fn new(model: &'m HmdNemo, path: Path, streams: usize) -> Self {
+        Self {
+            model,
+            compute: Compute::serial(path),
+            pool: None,
+            state: BatchState::new(streams),
+            scratch: Scratch::new(streams),
+            outputs: vec![NetworkOutput::default(); streams],
+        }
+    }
+
+    pub(crate) fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+        let threads = threads.max(1);
+        self.pool = if threads == 1 { None } else { Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)) };
+        self.compute = Compute::new(self.compute.path, threads);
+        Ok(())
+    }
+
+    pub(crate) fn run(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]], trace: Option<&mut Trace>) {
+        let Self { model, compute, pool, state, scratch, outputs } = self;
+        let go = || model.step_batch(compute, features, observed, state, scratch, outputs, trace);
+        match pool {
+            Some(p) => p.install(go),
+            None => go(),
+        }
+    }
+}
+
