@@ -16,9 +16,9 @@ use super::packed::PackedRef;
 /// Below this many multiply-adds a product stays on one thread: handing work to another
 /// core costs about a microsecond.
 const MIN_PARALLEL_FMA: usize = 48 * 1024;
-/// Thread boundaries fall on whole tiles (4 panels of 16 outputs, 6 tokens) where they can.
+/// Thread boundaries fall on whole tiles (panels of 16 outputs, groups of tokens) where they can.
 const PANEL_ALIGN: usize = 4;
-const TOKEN_ALIGN: usize = 6;
+const TOKEN_ALIGN: usize = 12;
 
 /// A kernel path and how many threads may share one product.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -106,7 +106,7 @@ unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>
 }
 
 /// The product over panels `panels` for every token: tiles of `P1` panels for a lone token,
-/// `PM` panels × up to `MT` tokens otherwise.
+/// `PM` panels × up to `MT` (≤ 12) tokens otherwise.
 ///
 /// # Safety
 /// The CPU has `V`'s features. (Shapes are asserted here.)
@@ -119,7 +119,7 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
     panels: Range<usize>,
     out: &mut Out,
 ) {
-    assert!((1..=6).contains(&MT));
+    assert!((1..=12).contains(&MT));
     assert!(panels.end <= m.panels() && w.len() >= m.panels() * m.inputs * LANES, "matmul: weight has fewer panels than asked for");
     assert!(m.bias.len() >= m.panels() * LANES, "matmul: bias not padded to whole panels");
     assert_eq!(x.len(), tokens * m.inputs, "matmul: input is not [tokens, in]");
@@ -140,7 +140,13 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
                 3 => run_tokens::<V, W, PM, 3>(w, m, x, t, &panels, out),
                 4 => run_tokens::<V, W, PM, 4>(w, m, x, t, &panels, out),
                 5 => run_tokens::<V, W, PM, 5>(w, m, x, t, &panels, out),
-                _ => run_tokens::<V, W, PM, 6>(w, m, x, t, &panels, out),
+                6 => run_tokens::<V, W, PM, 6>(w, m, x, t, &panels, out),
+                7 => run_tokens::<V, W, PM, 7>(w, m, x, t, &panels, out),
+                8 => run_tokens::<V, W, PM, 8>(w, m, x, t, &panels, out),
+                9 => run_tokens::<V, W, PM, 9>(w, m, x, t, &panels, out),
+                10 => run_tokens::<V, W, PM, 10>(w, m, x, t, &panels, out),
+                11 => run_tokens::<V, W, PM, 11>(w, m, x, t, &panels, out),
+                _ => run_tokens::<V, W, PM, 12>(w, m, x, t, &panels, out),
             }
             t += n;
         }
@@ -171,15 +177,17 @@ mod x86 {
         unsafe { matmul_panels::<Avx2x2, W, 4, 1, 4>(w, m, x, tokens, panels, out) }
     }
 
-    /// 32 zmm registers: 8 panels × 1 token, or 4 panels × 6 tokens (24 accumulators, 4
-    /// weight vectors, 1 broadcast).
+    /// 32 zmm registers: 8 panels × 1 token, or 2 panels × 12 tokens (24 accumulators, 2
+    /// weight vectors, 1 broadcast). Two panels of a 256-input layer are 32 KB, so they stay in
+    /// L1 while every group of 12 tokens passes over them (4 × 6 tiles streamed 64 KB per group
+    /// from L2: 10–20 % slower for 64 avatars, measured).
     ///
     /// # Safety
     /// The CPU has AVX-512 F, VL, BW and DQ.
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
     pub(crate) unsafe fn matmul_avx512<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
         // SAFETY: forwarded contract.
-        unsafe { matmul_panels::<Avx512, W, 8, 4, 6>(w, m, x, tokens, panels, out) }
+        unsafe { matmul_panels::<Avx512, W, 8, 2, 12>(w, m, x, tokens, panels, out) }
     }
 }
 
