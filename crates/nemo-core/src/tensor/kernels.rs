@@ -125,25 +125,44 @@ fn dot_scalar(a: &[f32], b: &[f32]) -> f32 {
     reduce(&acc)
 }
 
+/// The last partial block, zero-padded to 16 lanes: a lane never written is +0 and
+/// `fma(0, 0, lane) = lane` (see `matmul.rs`), so this equals `tail` on the stored lanes.
+#[inline(always)]
+fn padded_tail(a: &[f32], b: &[f32]) -> ([f32; LANES], [f32; LANES]) {
+    let (mut pa, mut pb) = ([0.0f32; LANES], [0.0f32; LANES]);
+    pa[..a.len()].copy_from_slice(a);
+    pb[..b.len()].copy_from_slice(b);
+    (pa, pb)
+}
+
+/// `reduce` on 8 lanes already summed pairwise (i, i + 8): the rest of the same tree in
+/// registers — (i, i + 4), (i, i + 2), (0, 1).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn reduce8_avx(s8: std::arch::x86_64::__m256) -> f32 {
+    use std::arch::x86_64::*;
+    let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
+    let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+    _mm_cvtss_f32(_mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2)))
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn dot_avx2(a: &[f32], b: &[f32]) -> f32 {
     use std::arch::x86_64::*;
     let blocks = a.len() / LANES;
-    let mut acc = [0.0f32; LANES];
-    // SAFETY: every load reads 8 floats inside a 16-float chunk of `a`/`b`; the store writes
-    // 16 floats into `acc`. The caller checked AVX2 and FMA.
+    let (ta, tb) = padded_tail(&a[blocks * LANES..], &b[blocks * LANES..]);
+    // SAFETY: every load reads 8 floats inside a 16-float chunk of `a`/`b` or of the padded
+    // tail. The caller checked AVX2 and FMA.
     unsafe {
         let (mut lo, mut hi) = (_mm256_setzero_ps(), _mm256_setzero_ps());
-        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)).chain(std::iter::once((&ta[..], &tb[..]))) {
             lo = _mm256_fmadd_ps(_mm256_loadu_ps(ca.as_ptr()), _mm256_loadu_ps(cb.as_ptr()), lo);
             hi = _mm256_fmadd_ps(_mm256_loadu_ps(ca.as_ptr().add(8)), _mm256_loadu_ps(cb.as_ptr().add(8)), hi);
         }
-        _mm256_storeu_ps(acc.as_mut_ptr(), lo);
-        _mm256_storeu_ps(acc.as_mut_ptr().add(8), hi);
+        // Tree step (i, i + 8): lanes 0–7 plus lanes 8–15.
+        reduce8_avx(_mm256_add_ps(lo, hi))
     }
-    tail(&mut acc, &a[blocks * LANES..], &b[blocks * LANES..]);
-    reduce(&acc)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -151,18 +170,17 @@ fn dot_avx2(a: &[f32], b: &[f32]) -> f32 {
 fn dot_avx512(a: &[f32], b: &[f32]) -> f32 {
     use std::arch::x86_64::*;
     let blocks = a.len() / LANES;
-    let mut acc = [0.0f32; LANES];
-    // SAFETY: every load reads one whole 16-float chunk; the store writes `acc`. The caller
-    // checked AVX-512F.
+    let (ta, tb) = padded_tail(&a[blocks * LANES..], &b[blocks * LANES..]);
+    // SAFETY: every load reads one whole 16-float chunk of `a`/`b` or of the padded tail. The
+    // caller checked AVX-512 F/VL/BW/DQ (which imply AVX2).
     unsafe {
         let mut v = _mm512_setzero_ps();
-        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)).chain(std::iter::once((&ta[..], &tb[..]))) {
             v = _mm512_fmadd_ps(_mm512_loadu_ps(ca.as_ptr()), _mm512_loadu_ps(cb.as_ptr()), v);
         }
-        _mm512_storeu_ps(acc.as_mut_ptr(), v);
+        // Tree step (i, i + 8): the low eight lanes plus the high eight.
+        reduce8_avx(_mm256_add_ps(_mm512_castps512_ps256(v), _mm512_extractf32x8_ps::<1>(v)))
     }
-    tail(&mut acc, &a[blocks * LANES..], &b[blocks * LANES..]);
-    reduce(&acc)
 }
 
 /// `a · b` on `path`. Panics if the lengths differ (a programming error: layers check shapes
