@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use nemo_core::model::{HmdNemo, Session, SessionBatch, Trace};
+use nemo_core::model::{HmdNemo, NetworkOutput, Session, SessionBatch, Trace};
 use nemo_core::nn::{EncoderLayer, EncoderScratch, GruCell, GruScratch, LayerNorm, Linear, MultiheadAttention, AttentionScratch, WeightStore};
 use nemo_core::tensor::Tensor;
 use nemo_core::tensor::compute::Compute;
@@ -185,16 +185,27 @@ fn every_intermediate_of_an_ht_stream_matches_pytorch() {
     println!("max |Rust − PyTorch| over {frames} frames: {worst:?}");
 }
 
-fn run_long(model: &HmdNemo, path: KernelPath, t: &BTreeMap<String, Tensor>, frames: usize) -> Vec<f32> {
-    let mut session = Session::with_path(model, path);
-    let mut out = Vec::with_capacity(frames * 153);
-    for f in 0..frames {
+/// A stream's outputs as one row: pose (rot6d + root), then both forecasts.
+fn append(out: &mut Vec<f32>, o: &NetworkOutput) {
+    out.extend_from_slice(&o.pose);
+    out.extend_from_slice(&o.forecast.concat());
+}
+
+fn run_session(session: &mut Session, t: &BTreeMap<String, Tensor>, frames: std::ops::Range<usize>) -> Vec<f32> {
+    let mut out = Vec::with_capacity(frames.len() * 153);
+    for f in frames {
         let (features, observed) = frame_inputs(t, f);
-        let o = session.step_features(&features, observed, None);
-        out.extend_from_slice(&o.pose);
-        out.extend_from_slice(&o.forecast.concat());
+        append(&mut out, session.step_features(&features, observed, None));
     }
     out
+}
+
+fn run_long(model: &HmdNemo, path: KernelPath, t: &BTreeMap<String, Tensor>, frames: usize) -> Vec<f32> {
+    run_session(&mut Session::with_path(model, path), t, 0..frames)
+}
+
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 #[test]
@@ -224,27 +235,12 @@ fn same_bits_every_time_on_every_kernel_path_and_from_either_checkpoint_format()
     for path in KernelPath::available() {
         for _ in 0..2 {
             let again = run_long(&model, path, &t, frames);
-            assert!(again.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()), "{path:?} differs from the scalar path");
+            assert!(same_bits(&again, &reference), "{path:?} differs from the scalar path");
         }
     }
     let from_safetensors = HmdNemo::load(&root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
     let other = run_long(&from_safetensors, KernelPath::detect(), &t, frames);
-    assert!(other.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()), ".pt and .safetensors give other bits");
-}
-
-fn run_session(session: &mut Session, t: &BTreeMap<String, Tensor>, frames: std::ops::Range<usize>) -> Vec<f32> {
-    let mut out = Vec::new();
-    for f in frames {
-        let (features, observed) = frame_inputs(t, f);
-        let o = session.step_features(&features, observed, None);
-        out.extend_from_slice(&o.pose);
-        out.extend_from_slice(&o.forecast.concat());
-    }
-    out
-}
-
-fn same_bits(a: &[f32], b: &[f32]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    assert!(same_bits(&other, &reference), ".pt and .safetensors give other bits");
 }
 
 #[test]
@@ -275,8 +271,7 @@ fn threads_and_batching_never_change_a_bit() {
                 let observed: Vec<[bool; 2]> = inputs.iter().map(|i| i.1).collect();
                 let outs = batch.step_features(&features, &observed).unwrap_or_else(|e| panic!("{e}"));
                 for (k, o) in outs.iter().enumerate() {
-                    got[k].extend_from_slice(&o.pose);
-                    got[k].extend_from_slice(&o.forecast.concat());
+                    append(&mut got[k], o);
                 }
             }
             for k in 0..streams {

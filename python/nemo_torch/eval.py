@@ -19,6 +19,14 @@ from .inference import axis_angle, load_weights, predict_clips
 from .metrics import markdown_table, mean_over_sequences, sequence_metrics
 
 
+def clip_inputs(data, c: int, scenario: str) -> dict:
+    """Clip c of a prepared split as `predict_clips` takes it, under MC or HT."""
+    t, s = data.tensors, data.clip_slice(c)
+    obs = t["visible_ht"][s].astype(bool) if scenario == "ht" else np.ones((s.stop - s.start, 2), bool)
+    return {"features": torch.from_numpy(t[f"features_{scenario}"][s]), "observed": torch.from_numpy(obs),
+            "heading_yaw": torch.from_numpy(t["heading_yaw_rad"][s]), "heading_origin_m": torch.from_numpy(t["heading_origin_m"][s])}
+
+
 def evaluate(prepared: str, weights: str, scenario: str, threads: int = 2, progress: bool = True) -> dict:
     torch.set_num_threads(threads)
     data = load_prepared(prepared)
@@ -26,13 +34,7 @@ def evaluate(prepared: str, weights: str, scenario: str, threads: int = 2, progr
     t = data.tensors
     fk = ForwardKinematics(data.offsets_m, data.parents)
     eyes = torch.tensor(json.loads(data.meta["eyes_from_head_joint_m"]), dtype=torch.float32)
-    clips = []
-    for c in range(len(data.clips)):
-        s = data.clip_slice(c)
-        feats = t["features_ht" if scenario == "ht" else "features_mc"][s]
-        obs = t["visible_ht"][s].astype(bool) if scenario == "ht" else np.ones((s.stop - s.start, 2), bool)
-        clips.append({"features": torch.from_numpy(feats), "observed": torch.from_numpy(obs),
-                      "heading_yaw": torch.from_numpy(t["heading_yaw_rad"][s]), "heading_origin_m": torch.from_numpy(t["heading_origin_m"][s])})
+    clips = [clip_inputs(data, c, scenario) for c in range(len(data.clips))]
     preds = predict_clips(name, model, clips, fk, data.fps, eyes)
     per_seq = []
     for c, (local, joints) in enumerate(tqdm(preds, desc=f"metrics {scenario}", disable=not progress)):

@@ -16,6 +16,7 @@ import torch
 
 from .data import load_prepared
 from .geometry import ForwardKinematics, rot6d_to_matrix
+from .eval import clip_inputs
 from .inference import axis_angle, load_weights, predict_clips
 
 JOINTS = ["pelvis", "l_hip", "r_hip", "spine1", "l_knee", "r_knee", "spine2", "l_ankle", "r_ankle", "spine3", "l_foot", "r_foot",
@@ -36,12 +37,7 @@ def main(argv=None):
     fk = ForwardKinematics(data.offsets_m, data.parents)
     eyes = torch.tensor(json.loads(data.meta["eyes_from_head_joint_m"]), dtype=torch.float32)
     idx = list(range(0, len(data.clips), args.every))
-    clips = []
-    for c in idx:
-        s = data.clip_slice(c)
-        obs = t["visible_ht"][s].astype(bool) if args.scenario == "ht" else np.ones((s.stop - s.start, 2), bool)
-        clips.append({"features": torch.from_numpy(t[f"features_{args.scenario}"][s]), "observed": torch.from_numpy(obs),
-                      "heading_yaw": torch.from_numpy(t["heading_yaw_rad"][s]), "heading_origin_m": torch.from_numpy(t["heading_origin_m"][s])})
+    clips = [clip_inputs(data, c, args.scenario) for c in idx]
     name, model = load_weights(args.weights)
     preds = predict_clips(name, model, clips, fk, data.fps, eyes)
     aa, geo = [], []

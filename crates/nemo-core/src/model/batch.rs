@@ -4,8 +4,8 @@ use std::sync::Arc;
 
 use glam::{Quat, Vec3};
 
-use super::engine::{Engine, Stream};
-use super::session::{BodyPose, UserHeight, body_pose_from_output};
+use super::engine::{Engine, Stream, thread_pool};
+use super::session::{BodyPose, UserHeight, body_pose_from_output, rest_pose};
 use super::{HmdNemo, NetworkOutput};
 use crate::headset::{HmdFrame, Pose6};
 use crate::tensor::kernels::Path;
@@ -53,7 +53,7 @@ impl<'m> SessionBatch<'m> {
             path,
             parts: vec![Engine::new(model, path, streams)],
             pool: None,
-            poses: vec![stream.pose; streams],
+            poses: vec![rest_pose(&stream.skeleton); streams],
             streams: vec![stream; streams],
             encoded: vec![[0.0; 90]; streams],
             observed: vec![[false; 2]; streams],
@@ -80,7 +80,7 @@ impl<'m> SessionBatch<'m> {
         if threads > 1 && n >= STREAMS_PER_THREAD_TO_SPLIT * threads {
             let chunk = n.div_ceil(threads);
             self.parts = (0..n).step_by(chunk).map(|start| Engine::new(self.model, self.path, chunk.min(n - start))).collect();
-            self.pool = Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?));
+            self.pool = thread_pool(threads)?;
         } else {
             let mut engine = Engine::new(self.model, self.path, n);
             engine.set_threads(threads)?;
@@ -101,15 +101,8 @@ impl<'m> SessionBatch<'m> {
     pub fn reset(&mut self, i: usize) {
         if let Some(s) = self.streams.get_mut(i) {
             s.reset();
-            let mut first = 0;
-            for part in &mut self.parts {
-                let len = part.state.streams();
-                if i < first + len {
-                    part.state.reset(i - first);
-                    break;
-                }
-                first += len;
-            }
+            let chunk = self.chunk();
+            self.parts[i / chunk].state.reset(i % chunk);
         }
     }
 
@@ -122,12 +115,10 @@ impl<'m> SessionBatch<'m> {
             self.observed[i] = encoded.observed;
             self.headings[i] = heading;
         }
-        let (encoded, observed) = (std::mem::take(&mut self.encoded), std::mem::take(&mut self.observed));
-        self.run(&encoded, &observed);
-        (self.encoded, self.observed) = (encoded, observed);
-        for (i, stream) in self.streams.iter_mut().enumerate() {
-            stream.pose = body_pose_from_output(&self.outputs[i], &self.headings[i], &stream.skeleton, stream.scale);
-            self.poses[i] = stream.pose;
+        let chunk = self.chunk();
+        run(&mut self.parts, self.pool.as_deref(), chunk, &self.encoded, &self.observed, &mut self.outputs);
+        for (i, stream) in self.streams.iter().enumerate() {
+            self.poses[i] = body_pose_from_output(&self.outputs[i], &self.headings[i], &stream.skeleton, stream.scale);
         }
         Ok(&self.poses)
     }
@@ -136,27 +127,14 @@ impl<'m> SessionBatch<'m> {
     pub fn step_features(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]]) -> Result<&[NetworkOutput], BatchSizeError> {
         self.check(features.len())?;
         self.check(observed.len())?;
-        self.run(features, observed);
+        let chunk = self.chunk();
+        run(&mut self.parts, self.pool.as_deref(), chunk, features, observed, &mut self.outputs);
         Ok(&self.outputs)
     }
 
-    fn run(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]]) {
-        let chunk = self.parts.first().map_or(1, |p| p.state.streams().max(1));
-        match &self.pool {
-            Some(pool) => {
-                use rayon::prelude::*;
-                let parts = &mut self.parts;
-                pool.install(|| parts.par_iter_mut().zip(features.par_chunks(chunk).zip(observed.par_chunks(chunk))).for_each(|(p, (f, o))| p.run(f, o, None)));
-            }
-            None => {
-                for (p, (f, o)) in self.parts.iter_mut().zip(features.chunks(chunk).zip(observed.chunks(chunk))) {
-                    p.run(f, o, None);
-                }
-            }
-        }
-        for (out, part) in self.outputs.chunks_mut(chunk).zip(&self.parts) {
-            out.clone_from_slice(&part.outputs);
-        }
+    /// Streams per part: every part but the last holds this many.
+    fn chunk(&self) -> usize {
+        self.parts.first().map_or(1, |p| p.state.streams().max(1))
     }
 
     fn check(&self, given: usize) -> Result<(), BatchSizeError> {
@@ -164,3 +142,21 @@ impl<'m> SessionBatch<'m> {
     }
 }
 
+/// One frame of every stream: each part steps its `chunk` of the streams (side by side in
+/// `pool`, if any), then their outputs are gathered in stream order.
+fn run(parts: &mut [Engine], pool: Option<&rayon::ThreadPool>, chunk: usize, features: &[[f32; 90]], observed: &[[bool; 2]], outputs: &mut [NetworkOutput]) {
+    match pool {
+        Some(pool) => {
+            use rayon::prelude::*;
+            pool.install(|| parts.par_iter_mut().zip(features.par_chunks(chunk).zip(observed.par_chunks(chunk))).for_each(|(p, (f, o))| p.run(f, o, None)));
+        }
+        None => {
+            for (p, (f, o)) in parts.iter_mut().zip(features.chunks(chunk).zip(observed.chunks(chunk))) {
+                p.run(f, o, None);
+            }
+        }
+    }
+    for (out, part) in outputs.chunks_mut(chunk).zip(parts.iter()) {
+        out.clone_from_slice(&part.outputs);
+    }
+}

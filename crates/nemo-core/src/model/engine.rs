@@ -4,10 +4,8 @@
 
 use std::sync::Arc;
 
-use glam::{Quat, Vec3};
-
 use super::network::{BatchState, Scratch};
-use super::session::{BodyPose, HEIGHT_ESTIMATE_FRAMES, UserHeight};
+use super::session::{HEIGHT_ESTIMATE_FRAMES, UserHeight};
 use super::{HmdNemo, NetworkOutput, Trace};
 use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder};
 use crate::skeleton::Skeleton;
@@ -25,25 +23,17 @@ pub(crate) struct Stream {
     pub(crate) neutral: Skeleton,
     pub(crate) skeleton: Skeleton,
     pub(crate) encoder: SignalEncoder,
-    pub(crate) pose: BodyPose,
 }
 
 impl Stream {
     pub(crate) fn new() -> Self {
         let skeleton = Skeleton::neutral();
-        let rest = crate::motion::Pose::rest(&skeleton);
         Self {
             height: UserHeight::Neutral,
             scale: 1.0,
             estimate_frames: 0,
             neutral: skeleton.clone(),
             encoder: SignalEncoder::new(crate::dataset::CANONICAL_FPS),
-            pose: BodyPose {
-                local_rotations: rest.local_rotations,
-                root_m: rest.root_m,
-                joints_m: skeleton.rest_positions_m(),
-                hand_forecasts: [Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; 2],
-            },
             skeleton,
         }
     }
@@ -94,6 +84,12 @@ impl Stream {
     }
 }
 
+/// A pool of `threads` threads to run frames in; none for one thread (frames then run on the
+/// caller's thread).
+pub(crate) fn thread_pool(threads: usize) -> Result<Option<Arc<rayon::ThreadPool>>, rayon::ThreadPoolBuildError> {
+    Ok(if threads > 1 { Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)) } else { None })
+}
+
 /// The network side of one or many streams: weights, kernels, threads, state, buffers.
 #[derive(Debug, Clone)]
 pub(crate) struct Engine<'m> {
@@ -118,8 +114,7 @@ impl<'m> Engine<'m> {
     }
 
     pub(crate) fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
-        let threads = threads.max(1);
-        self.pool = if threads == 1 { None } else { Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)) };
+        self.pool = thread_pool(threads)?;
         self.compute = Compute::new(self.compute.path, threads);
         Ok(())
     }

@@ -46,6 +46,7 @@ pub const HEIGHT_ESTIMATE_FRAMES: usize = 60;
 pub struct Session<'m> {
     engine: Engine<'m>,
     stream: Stream,
+    pose: BodyPose,
 }
 
 impl<'m> Session<'m> {
@@ -55,7 +56,8 @@ impl<'m> Session<'m> {
 
     /// A session on a given kernel path (tests compare paths; engines use `new`).
     pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
-        Self { engine: Engine::new(model, path, 1), stream: Stream::new() }
+        let stream = Stream::new();
+        Self { engine: Engine::new(model, path, 1), pose: rest_pose(&stream.skeleton), stream }
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
@@ -84,8 +86,8 @@ impl<'m> Session<'m> {
     pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
         let (encoded, heading) = self.stream.encode(frame);
         self.engine.run(&[encoded.features], &[encoded.observed], None);
-        self.stream.pose = body_pose_from_output(&self.engine.outputs[0], &heading, &self.stream.skeleton, self.stream.scale);
-        &self.stream.pose
+        self.pose = body_pose_from_output(&self.engine.outputs[0], &heading, &self.stream.skeleton, self.stream.scale);
+        &self.pose
     }
 
     /// One frame from already-encoded features (what `nemo prepare` writes), with its
@@ -93,6 +95,17 @@ impl<'m> Session<'m> {
     pub fn step_features(&mut self, features: &[f32; 90], observed: [bool; 2], trace: Option<&mut Trace>) -> &NetworkOutput {
         self.engine.run(std::slice::from_ref(features), &[observed], trace);
         &self.engine.outputs[0]
+    }
+}
+
+/// The body standing at rest on `skeleton` (what a stream shows before its first frame).
+pub(crate) fn rest_pose(skeleton: &Skeleton) -> BodyPose {
+    let rest = crate::motion::Pose::rest(skeleton);
+    BodyPose {
+        local_rotations: rest.local_rotations,
+        root_m: rest.root_m,
+        joints_m: skeleton.rest_positions_m(),
+        hand_forecasts: [Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; 2],
     }
 }
 

@@ -41,9 +41,9 @@ impl MultiheadAttention {
     pub fn forward(&self, c: &Compute, x: &[f32], sequences: usize, tokens: usize, y: &mut [f32], s: &mut AttentionScratch) {
         let (d, hd) = (self.d, self.d / self.heads);
         let scale = 1.0 / (hd as f32).sqrt();
+        assert!(tokens <= MAX_TOKENS, "attention over {tokens} tokens (at most {MAX_TOKENS})");
         let rows = sequences * tokens;
         self.in_proj.forward_tokens(c, x, rows, &mut s.qkv[..rows * 3 * d]);
-        assert!(tokens <= MAX_TOKENS, "attention over {tokens} tokens (at most {MAX_TOKENS})");
         let heads = self.heads;
         let path = c.path;
         #[allow(clippy::needless_range_loop)]

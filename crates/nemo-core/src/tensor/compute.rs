@@ -1,8 +1,8 @@
 //! Where the kernels run: one instruction path and a number of threads.
 //!
 //! Threads split a product by whole outputs — contiguous token ranges when there are many
-//! tokens (many avatars), contiguous panel (16-output) ranges otherwise (one avatar: each thread streams its
-//! share of the weights) — and every output is still computed by one thread in the one
+//! tokens (many avatars), contiguous panel (16-output) ranges otherwise (one avatar: each
+//! thread streams its share of the weights) — and every output is still computed by one thread in the one
 //! accumulation order, so 1 and N threads give the same bits. Splitting runs on the current
 //! rayon pool with `rayon::join`, which needs no allocation.
 
@@ -96,6 +96,12 @@ fn split_tokens(path: Path, threads: usize, m: &PackedRef, x: &[f32], y: &mut [f
     }
 }
 
+/// Where `split_panels` and `scatter_panels` cut a panel range: on a 4-panel boundary if the
+/// range allows one, else on any panel. One function, so the two always cut alike.
+fn cut_panels(panels: &Range<usize>, threads: usize) -> Option<usize> {
+    cut(panels, threads, PANEL_ALIGN).or_else(|| cut(panels, threads, 1))
+}
+
 /// The outputs of panels `panels`, clipped to the matrix.
 fn outputs_of(m: &PackedRef, panels: &Range<usize>) -> Range<usize> {
     panels.start * LANES..(panels.end * LANES).min(m.outputs)
@@ -104,7 +110,7 @@ fn outputs_of(m: &PackedRef, panels: &Range<usize>) -> Range<usize> {
 /// Panels `panels` into `part` [tokens, their outputs] (token-major within the part); the
 /// halves of a cut are consecutive blocks of `part`.
 fn split_panels(path: Path, threads: usize, m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, part: &mut [f32]) {
-    match cut(&panels, threads, PANEL_ALIGN).or_else(|| cut(&panels, threads, 1)) {
+    match cut_panels(&panels, threads) {
         Some(mid) if threads > 1 => {
             let (pa, pb) = part.split_at_mut(tokens * outputs_of(m, &(panels.start..mid)).len());
             rayon::join(
@@ -121,7 +127,7 @@ fn split_panels(path: Path, threads: usize, m: &PackedRef, x: &[f32], tokens: us
 
 /// Copy `split_panels`' blocks into Y [tokens, outputs], cutting exactly as it did.
 fn scatter_panels(threads: usize, m: &PackedRef, tokens: usize, panels: Range<usize>, part: &[f32], y: &mut [f32]) {
-    match cut(&panels, threads, PANEL_ALIGN).or_else(|| cut(&panels, threads, 1)) {
+    match cut_panels(&panels, threads) {
         Some(mid) if threads > 1 => {
             let (pa, pb) = part.split_at(tokens * outputs_of(m, &(panels.start..mid)).len());
             scatter_panels(threads / 2, m, tokens, panels.start..mid, pa, y);

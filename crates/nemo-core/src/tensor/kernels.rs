@@ -11,9 +11,10 @@
 //! Blocking several rows or tokens together (`matmul.rs`), or splitting rows or tokens over
 //! threads (`compute.rs`), never changes a single dot product's order.
 
-// SIMD intrinsics are `unsafe` in Rust; they are confined to this module, each call sits
-// behind a run-time feature check (see `Path::detect`), and all memory access is through
-// bounds-checked slices split before the loop.
+// SIMD intrinsics are `unsafe` in Rust; they are confined to the `tensor` modules that say so
+// (this one, `simd.rs`, `matmul.rs`, `elementwise.rs`), each call sits behind a run-time
+// feature check (see `Path::detect`), and memory is reached through slices whose lengths are
+// checked before the loop.
 #![allow(unsafe_code)]
 
 use std::ops::Range;
@@ -94,7 +95,7 @@ fn avx512() -> bool {
 
 /// The fixed tree over 16 lanes: (i, i+8), then (i, i+4), (i, i+2), (i, i+1).
 #[inline]
-pub(crate) fn reduce(acc: &[f32; LANES]) -> f32 {
+fn reduce(acc: &[f32; LANES]) -> f32 {
     let mut a = *acc;
     let mut width = LANES / 2;
     while width > 0 {
@@ -303,10 +304,10 @@ mod tests {
     /// bf16 weights give exactly the f32 product of the widened weights.
     #[test]
     fn bf16_weights_are_the_widened_f32_weights() {
-        use crate::tensor::packed::{PackedMatrix, f32_to_bf16};
+        use crate::tensor::packed::{PackedMatrix, bf16_to_f32, f32_to_bf16};
         let (inputs, outputs, tokens) = (40, 37, 6);
         let w = data(outputs * inputs, 10);
-        let widened: Vec<f32> = w.iter().map(|v| f32::from_bits(u32::from(f32_to_bf16(*v)) << 16)).collect();
+        let widened: Vec<f32> = w.iter().map(|v| bf16_to_f32(f32_to_bf16(*v))).collect();
         let (x, bias) = (data(tokens * inputs, 11), data(outputs, 12));
         let mut want = vec![0.0; tokens * outputs];
         matmul_nt_on(Path::Scalar, &widened, Some(&bias), &x, tokens, &mut want);

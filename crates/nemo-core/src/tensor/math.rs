@@ -28,6 +28,9 @@ fn exp_reduced(r: f32) -> f32 {
 /// to [−104, 89] — equal to x wherever its result is kept), so loops over it vectorise; the
 /// operations and their order are the same in every lane, so the bits are too.
 #[inline(always)]
+// Not `clamp`: it passes NaN through, and `n as i32` below would then saturate; max/min map
+// NaN into range and the NaN is selected back at the end.
+#[allow(clippy::manual_clamp)]
 pub fn exp(x: f32) -> f32 {
     let xc = x.max(-104.0).min(89.0);
     // Round to nearest (ties to even) by the 1.5·2^23 trick: exact for |t| < 2^22.
@@ -48,7 +51,15 @@ pub fn exp(x: f32) -> f32 {
 /// e^x − 1, accurate near 0 (both branches computed, one selected: branch-free).
 #[inline(always)]
 pub fn expm1(x: f32) -> f32 {
-    // Taylor to degree 9: the truncation error is below 2e-9 relative at |x| = 0.35.
+    let small = expm1_taylor(x);
+    let big = exp(x) - 1.0;
+    if x.abs() < 0.35 { small } else { big }
+}
+
+/// e^x − 1 for |x| < 0.35: Taylor to degree 9 in Horner form (truncation error below 2e-9
+/// relative at |x| = 0.35).
+#[inline(always)]
+fn expm1_taylor(x: f32) -> f32 {
     let mut p = 1.0 / 362_880.0;
     p = p * x + 1.0 / 40_320.0;
     p = p * x + 1.0 / 5040.0;
@@ -58,9 +69,7 @@ pub fn expm1(x: f32) -> f32 {
     p = p * x + 1.0 / 6.0;
     p = p * x + 0.5;
     p = p * x + 1.0;
-    let small = p * x;
-    let big = exp(x) - 1.0;
-    if x.abs() < 0.35 { small } else { big }
+    p * x
 }
 
 /// tanh(x) = expm1(2x) / (expm1(2x) + 2); ±1 beyond |x| = 9.1 (where f32 tanh rounds to 1).
@@ -94,11 +103,12 @@ mod tests {
         worst
     }
 
-    /// The functions as first written, with early returns (session 1): the branch-free ones
-    /// must give exactly their bits, on a sweep of every 61st f32 bit pattern (NaNs,
+    /// The functions as first written, with early returns (session 1; they share the
+    /// polynomials, which are not what changed): the branch-free ones must give exactly their
+    /// bits, on a sweep of every 61st f32 bit pattern (NaNs,
     /// infinities, subnormals, both signs included).
     mod branchy {
-        use super::super::{LN2_HI, LN2_LO, LOG2_E, ROUNDER, exp_reduced};
+        use super::super::{LN2_HI, LN2_LO, LOG2_E, ROUNDER, exp_reduced, expm1_taylor};
 
         pub fn exp(x: f32) -> f32 {
             if x.is_nan() {
@@ -121,16 +131,7 @@ mod tests {
 
         pub fn expm1(x: f32) -> f32 {
             if x.abs() < 0.35 {
-                let mut p = 1.0 / 362_880.0;
-                p = p * x + 1.0 / 40_320.0;
-                p = p * x + 1.0 / 5040.0;
-                p = p * x + 1.0 / 720.0;
-                p = p * x + 1.0 / 120.0;
-                p = p * x + 1.0 / 24.0;
-                p = p * x + 1.0 / 6.0;
-                p = p * x + 0.5;
-                p = p * x + 1.0;
-                p * x
+                expm1_taylor(x)
             } else {
                 exp(x) - 1.0
             }

@@ -55,6 +55,12 @@ pub fn f32_to_bf16(v: f32) -> u16 {
     (bits.wrapping_add(round) >> 16) as u16
 }
 
+/// bf16 → f32, exactly: the bf16 bits are the upper half of the f32.
+#[inline(always)]
+pub fn bf16_to_f32(v: u16) -> f32 {
+    f32::from_bits(u32::from(v) << 16)
+}
+
 impl PackedMatrix {
     /// From row-major `w` [outputs, inputs] and `bias` [outputs] (lengths checked by the
     /// caller's shapes; a short slice panics, a programming error).
@@ -123,7 +129,7 @@ mod tests {
         // Halfway with an odd lower bit rounds up to even.
         assert_eq!(f32_to_bf16(f32::from_bits(0x3F81_8000)), 0x3F82);
         assert_eq!(f32_to_bf16(-2.5), 0xC020);
-        assert!(f32::from_bits(u32::from(f32_to_bf16(f32::NAN)) << 16).is_nan());
+        assert!(bf16_to_f32(f32_to_bf16(f32::NAN)).is_nan());
         assert_eq!(f32_to_bf16(f32::INFINITY), 0x7F80);
     }
 

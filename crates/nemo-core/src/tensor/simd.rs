@@ -10,20 +10,16 @@
 #![allow(unsafe_code)]
 
 use super::kernels::LANES;
+use super::packed::bf16_to_f32;
 
 /// A weight element: f32, or bf16 (the upper half of an f32) converted exactly on load.
 pub(crate) trait WeightElem: Copy + Send + Sync {
-    fn to_f32(self) -> f32;
     /// # Safety
     /// `p` points at 16 readable elements; the CPU has `V`'s features.
     unsafe fn load<V: Lanes16>(p: *const Self) -> V;
 }
 
 impl WeightElem for f32 {
-    #[inline(always)]
-    fn to_f32(self) -> f32 {
-        self
-    }
     #[inline(always)]
     unsafe fn load<V: Lanes16>(p: *const Self) -> V {
         // SAFETY: forwarded contract.
@@ -32,10 +28,6 @@ impl WeightElem for f32 {
 }
 
 impl WeightElem for u16 {
-    #[inline(always)]
-    fn to_f32(self) -> f32 {
-        f32::from_bits(u32::from(self) << 16)
-    }
     #[inline(always)]
     unsafe fn load<V: Lanes16>(p: *const Self) -> V {
         // SAFETY: forwarded contract.
@@ -73,7 +65,7 @@ impl Lanes16 for Scalar16 {
     #[inline(always)]
     unsafe fn load_bf16(p: *const u16) -> Self {
         // SAFETY: the caller guarantees 16 readable elements at `p`.
-        Scalar16(std::array::from_fn(|l| unsafe { *p.add(l) }.to_f32()))
+        Scalar16(std::array::from_fn(|l| bf16_to_f32(unsafe { *p.add(l) })))
     }
     #[inline(always)]
     unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
