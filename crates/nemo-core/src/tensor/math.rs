@@ -28,11 +28,9 @@ fn exp_reduced(r: f32) -> f32 {
 /// to [−104, 89] — equal to x wherever its result is kept), so loops over it vectorise; the
 /// operations and their order are the same in every lane, so the bits are too.
 #[inline(always)]
-// Not `clamp`: it passes NaN through, and `n as i32` below would then saturate; max/min map
-// NaN into range and the NaN is selected back at the end.
-#[allow(clippy::manual_clamp)]
 pub fn exp(x: f32) -> f32 {
-    let xc = x.max(-104.0).min(89.0);
+    // A NaN passes through the clamp; its arithmetic is discarded by the last select.
+    let xc = x.clamp(-104.0, 89.0);
     // Round to nearest (ties to even) by the 1.5·2^23 trick: exact for |t| < 2^22.
     let t = xc * LOG2_E;
     let n = (t + ROUNDER) - ROUNDER;
