@@ -7,7 +7,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use nemo_core::model::{HmdNemo, NetworkOutput, Session, SessionBatch, Trace};
-use nemo_core::nn::{EncoderLayer, EncoderScratch, GruCell, GruScratch, LayerNorm, Linear, MultiheadAttention, AttentionScratch, WeightStore};
+use nemo_core::nn::{
+    AttentionScratch, EncoderLayer, EncoderScratch, GruCell, GruScratch, LayerNorm, Linear,
+    MultiheadAttention, WeightStore,
+};
 use nemo_core::tensor::Tensor;
 use nemo_core::tensor::compute::Compute;
 use nemo_core::tensor::kernels::Path as KernelPath;
@@ -22,10 +25,26 @@ fn root() -> PathBuf {
 
 fn fixture(name: &str) -> (BTreeMap<String, Tensor>, BTreeMap<String, String>) {
     let path = root().join("tests/golden").join(name);
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}; regenerate with python -m nemo_torch.golden", path.display()));
-    let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).unwrap_or_else(|e| panic!("{e}"));
-    let meta: BTreeMap<String, String> = meta.metadata().clone().unwrap_or_default().into_iter().collect();
-    assert_eq!(meta.get("format_version").map(String::as_str), Some(FORMAT_VERSION), "{name}: fixture format changed; regenerate with {}", meta.get("regenerate").cloned().unwrap_or_default());
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}; regenerate with python -m nemo_torch.golden",
+            path.display()
+        )
+    });
+    let (_, meta) =
+        safetensors::SafeTensors::read_metadata(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    let meta: BTreeMap<String, String> = meta
+        .metadata()
+        .clone()
+        .unwrap_or_default()
+        .into_iter()
+        .collect();
+    assert_eq!(
+        meta.get("format_version").map(String::as_str),
+        Some(FORMAT_VERSION),
+        "{name}: fixture format changed; regenerate with {}",
+        meta.get("regenerate").cloned().unwrap_or_default()
+    );
     let st = safetensors::SafeTensors::deserialize(&bytes).unwrap_or_else(|e| panic!("{e}"));
     let names: Vec<String> = st.names().into_iter().map(str::to_string).collect();
     let tensors = names
@@ -33,7 +52,11 @@ fn fixture(name: &str) -> (BTreeMap<String, Tensor>, BTreeMap<String, String>) {
         .map(|n| {
             let v = st.tensor(&n).unwrap_or_else(|e| panic!("{e}"));
             let data: Vec<f32> = match v.dtype() {
-                safetensors::Dtype::F32 => v.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
+                safetensors::Dtype::F32 => v
+                    .data()
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect(),
                 safetensors::Dtype::U8 => v.data().iter().map(|b| f32::from(*b)).collect(),
                 other => panic!("{n}: dtype {other:?}"),
             };
@@ -46,19 +69,31 @@ fn fixture(name: &str) -> (BTreeMap<String, Tensor>, BTreeMap<String, String>) {
 
 fn max_abs(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }
 
 fn check(what: &str, got: &[f32], want: &[f32]) -> f32 {
     let d = max_abs(got, want);
-    assert!(d <= TOLERANCE, "{what}: max |Rust − PyTorch| = {d:e} > {TOLERANCE:e}");
+    assert!(
+        d <= TOLERANCE,
+        "{what}: max |Rust − PyTorch| = {d:e} > {TOLERANCE:e}"
+    );
     d
 }
 
 fn sub_store(t: &BTreeMap<String, Tensor>, prefix: &str) -> WeightStore {
     let inner = t
         .iter()
-        .filter_map(|(k, v)| k.strip_prefix(&format!("{prefix}.")).filter(|k| !k.starts_with("input") && !k.starts_with("output") && !k.starts_with("hidden")).map(|k| (k.to_string(), v.clone())))
+        .filter_map(|(k, v)| {
+            k.strip_prefix(&format!("{prefix}."))
+                .filter(|k| {
+                    !k.starts_with("input") && !k.starts_with("output") && !k.starts_with("hidden")
+                })
+                .map(|k| (k.to_string(), v.clone()))
+        })
         .collect();
     WeightStore::new(prefix, inner)
 }
@@ -66,7 +101,12 @@ fn sub_store(t: &BTreeMap<String, Tensor>, prefix: &str) -> WeightStore {
 #[test]
 fn layers_match_pytorch() {
     let (t, _) = fixture("layers.safetensors");
-    let get = |n: &str| t.get(n).unwrap_or_else(|| panic!("fixture lacks {n}")).data().to_vec();
+    let get = |n: &str| {
+        t.get(n)
+            .unwrap_or_else(|| panic!("fixture lacks {n}"))
+            .data()
+            .to_vec()
+    };
     for path in KernelPath::available() {
         let c = Compute::serial(path);
         let store = sub_store(&t, "linear");
@@ -101,7 +141,11 @@ fn layers_match_pytorch() {
         for b in 0..2 {
             let mut y = vec![0.0; 5 * 64];
             mha.forward(&c, &x[b * 320..(b + 1) * 320], 1, 5, &mut y, &mut s);
-            d_mha = d_mha.max(check("nn.MultiheadAttention", &y, &want[b * 320..(b + 1) * 320]));
+            d_mha = d_mha.max(check(
+                "nn.MultiheadAttention",
+                &y,
+                &want[b * 320..(b + 1) * 320],
+            ));
         }
         let mut y = vec![0.0; 2 * 5 * 64];
         mha.forward(&c, &x, 2, 5, &mut y, &mut s);
@@ -116,7 +160,11 @@ fn layers_match_pytorch() {
         for b in 0..2 {
             let mut y = x[b * 320..(b + 1) * 320].to_vec();
             enc.forward_in_place(&c, &mut y, 1, 5, &mut s);
-            d_enc = d_enc.max(check("nn.TransformerEncoderLayer", &y, &want[b * 320..(b + 1) * 320]));
+            d_enc = d_enc.max(check(
+                "nn.TransformerEncoderLayer",
+                &y,
+                &want[b * 320..(b + 1) * 320],
+            ));
         }
         let mut y = x.clone();
         enc.forward_in_place(&c, &mut y, 2, 5, &mut s);
@@ -130,9 +178,19 @@ fn layers_match_pytorch() {
         let d_norm = check("nn.LayerNorm", &y, &get("layer_norm.output"));
 
         let x = get("act.input");
-        let d_tanh = check("tanh", &x.iter().map(|v| math::tanh(*v)).collect::<Vec<_>>(), &get("act.tanh"));
-        let d_sig = check("sigmoid", &x.iter().map(|v| math::sigmoid(*v)).collect::<Vec<_>>(), &get("act.sigmoid"));
-        println!("{path:?}: max |Rust − PyTorch|: Linear {d_lin:e}, GRUCell {d_gru:e}, MHA {d_mha:e}, EncoderLayer {d_enc:e}, LayerNorm {d_norm:e}, tanh {d_tanh:e}, sigmoid {d_sig:e}");
+        let d_tanh = check(
+            "tanh",
+            &x.iter().map(|v| math::tanh(*v)).collect::<Vec<_>>(),
+            &get("act.tanh"),
+        );
+        let d_sig = check(
+            "sigmoid",
+            &x.iter().map(|v| math::sigmoid(*v)).collect::<Vec<_>>(),
+            &get("act.sigmoid"),
+        );
+        println!(
+            "{path:?}: max |Rust − PyTorch|: Linear {d_lin:e}, GRUCell {d_gru:e}, MHA {d_mha:e}, EncoderLayer {d_enc:e}, LayerNorm {d_norm:e}, tanh {d_tanh:e}, sigmoid {d_sig:e}"
+        );
     }
 }
 
@@ -143,13 +201,20 @@ fn model() -> HmdNemo {
 fn frame_inputs(t: &BTreeMap<String, Tensor>, f: usize) -> ([f32; 90], [bool; 2]) {
     let feats = t["input.features"].data();
     let obs = t["input.observed"].data();
-    (std::array::from_fn(|k| feats[f * 90 + k]), [obs[2 * f] != 0.0, obs[2 * f + 1] != 0.0])
+    (
+        std::array::from_fn(|k| feats[f * 90 + k]),
+        [obs[2 * f] != 0.0, obs[2 * f + 1] != 0.0],
+    )
 }
 
 #[test]
 fn every_intermediate_of_an_ht_stream_matches_pytorch() {
     let (t, meta) = fixture("nemo_ht_stream.safetensors");
-    assert_eq!(meta.get("weights").map(String::as_str), Some("nemo.pt"), "fixtures made from other weights; regenerate");
+    assert_eq!(
+        meta.get("weights").map(String::as_str),
+        Some("nemo.pt"),
+        "fixtures made from other weights; regenerate"
+    );
     let model = model();
     let frames = t["input.features"].shape()[0];
     let mut worst: BTreeMap<&str, f32> = BTreeMap::new();
@@ -157,7 +222,9 @@ fn every_intermediate_of_an_ht_stream_matches_pytorch() {
     for f in 0..frames {
         let (features, observed) = frame_inputs(&t, f);
         let mut trace = Trace::default();
-        let out = session.step_features(&features, observed, Some(&mut trace)).clone();
+        let out = session
+            .step_features(&features, observed, Some(&mut trace))
+            .clone();
         let row = |name: &str| -> Vec<f32> {
             let tensor = &t[&format!("output.{name}")];
             let per = tensor.len() / tensor.shape()[0];
@@ -169,12 +236,24 @@ fn every_intermediate_of_an_ht_stream_matches_pytorch() {
             *w = w.max(d);
         };
         if f == 0 {
-            cmp("initial_hidden", &trace.initial_hidden, t["output.initial_hidden"].data().to_vec());
+            cmp(
+                "initial_hidden",
+                &trace.initial_hidden,
+                t["output.initial_hidden"].data().to_vec(),
+            );
         }
         cmp("embedding", &trace.embedding, row("embedding"));
         cmp("gru_input", &trace.gru_input, row("gru_input"));
         cmp("hidden", &trace.hidden, row("hidden"));
-        for (l, name) in ["encoder_layer0", "encoder_layer1", "encoder_layer2", "encoder_layer3"].into_iter().enumerate() {
+        for (l, name) in [
+            "encoder_layer0",
+            "encoder_layer1",
+            "encoder_layer2",
+            "encoder_layer3",
+        ]
+        .into_iter()
+        .enumerate()
+        {
             cmp(name, &trace.encoder_layers[l], row(name));
         }
         cmp("next_token", &trace.next_token, row("next_token"));
@@ -191,7 +270,11 @@ fn append(out: &mut Vec<f32>, o: &NetworkOutput) {
     out.extend_from_slice(&o.forecast.concat());
 }
 
-fn run_session(session: &mut Session, t: &BTreeMap<String, Tensor>, frames: std::ops::Range<usize>) -> Vec<f32> {
+fn run_session(
+    session: &mut Session,
+    t: &BTreeMap<String, Tensor>,
+    frames: std::ops::Range<usize>,
+) -> Vec<f32> {
     let mut out = Vec::with_capacity(frames.len() * 153);
     for f in frames {
         let (features, observed) = frame_inputs(t, f);
@@ -200,7 +283,12 @@ fn run_session(session: &mut Session, t: &BTreeMap<String, Tensor>, frames: std:
     out
 }
 
-fn run_long(model: &HmdNemo, path: KernelPath, t: &BTreeMap<String, Tensor>, frames: usize) -> Vec<f32> {
+fn run_long(
+    model: &HmdNemo,
+    path: KernelPath,
+    t: &BTreeMap<String, Tensor>,
+    frames: usize,
+) -> Vec<f32> {
     run_session(&mut Session::with_path(model, path), t, 0..frames)
 }
 
@@ -235,12 +323,19 @@ fn same_bits_every_time_on_every_kernel_path_and_from_either_checkpoint_format()
     for path in KernelPath::available() {
         for _ in 0..2 {
             let again = run_long(&model, path, &t, frames);
-            assert!(same_bits(&again, &reference), "{path:?} differs from the scalar path");
+            assert!(
+                same_bits(&again, &reference),
+                "{path:?} differs from the scalar path"
+            );
         }
     }
-    let from_safetensors = HmdNemo::load(&root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
+    let from_safetensors =
+        HmdNemo::load(&root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
     let other = run_long(&from_safetensors, KernelPath::detect(), &t, frames);
-    assert!(same_bits(&other, &reference), ".pt and .safetensors give other bits");
+    assert!(
+        same_bits(&other, &reference),
+        ".pt and .safetensors give other bits"
+    );
 }
 
 #[test]
@@ -248,34 +343,57 @@ fn threads_and_batching_never_change_a_bit() {
     let (t, _) = fixture("nemo_ht_long.safetensors");
     let model = model();
     let frames = 240;
-    for path in KernelPath::available().into_iter().filter(|p| *p != KernelPath::Scalar) {
+    for path in KernelPath::available()
+        .into_iter()
+        .filter(|p| *p != KernelPath::Scalar)
+    {
         let reference = run_long(&model, path, &t, frames);
         for threads in [2, 3] {
             let mut session = Session::with_path(&model, path);
-            session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
-            assert!(same_bits(&run_session(&mut session, &t, 0..frames), &reference), "{path:?}: {threads} threads differ from 1");
+            session
+                .set_threads(threads)
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert!(
+                same_bits(&run_session(&mut session, &t, 0..frames), &reference),
+                "{path:?}: {threads} threads differ from 1"
+            );
         }
         // Nine streams, each starting at its own frame of the fixture (other inputs, other
         // hands visible), stepped together on 1 thread, 2 (split by streams: 5 + 4) and 3
         // (split per product), against each stream alone.
         let streams = 9;
         let start = |k: usize| k * 89;
-        let alone: Vec<Vec<f32>> = (0..streams).map(|k| run_session(&mut Session::with_path(&model, path), &t, start(k)..start(k) + frames)).collect();
+        let alone: Vec<Vec<f32>> = (0..streams)
+            .map(|k| {
+                run_session(
+                    &mut Session::with_path(&model, path),
+                    &t,
+                    start(k)..start(k) + frames,
+                )
+            })
+            .collect();
         for threads in [1, 2, 3] {
             let mut batch = SessionBatch::with_path(&model, path, streams);
             batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
             let mut got = vec![Vec::new(); streams];
             for f in 0..frames {
-                let inputs: Vec<_> = (0..streams).map(|k| frame_inputs(&t, start(k) + f)).collect();
+                let inputs: Vec<_> = (0..streams)
+                    .map(|k| frame_inputs(&t, start(k) + f))
+                    .collect();
                 let features: Vec<[f32; 90]> = inputs.iter().map(|i| i.0).collect();
                 let observed: Vec<[bool; 2]> = inputs.iter().map(|i| i.1).collect();
-                let outs = batch.step_features(&features, &observed).unwrap_or_else(|e| panic!("{e}"));
+                let outs = batch
+                    .step_features(&features, &observed)
+                    .unwrap_or_else(|e| panic!("{e}"));
                 for (k, o) in outs.iter().enumerate() {
                     append(&mut got[k], o);
                 }
             }
             for k in 0..streams {
-                assert!(same_bits(&got[k], &alone[k]), "{path:?}, {threads} threads: stream {k} of the batch differs from the stream alone");
+                assert!(
+                    same_bits(&got[k], &alone[k]),
+                    "{path:?}, {threads} threads: stream {k} of the batch differs from the stream alone"
+                );
             }
         }
     }
@@ -285,7 +403,10 @@ fn threads_and_batching_never_change_a_bit() {
 fn a_batch_refuses_the_wrong_number_of_frames() {
     let model = model();
     let mut batch = SessionBatch::new(&model, 3);
-    let err = batch.step_features(&[[0.0; 90]; 2], &[[true; 2]; 2]).map(|_| ()).unwrap_err();
+    let err = batch
+        .step_features(&[[0.0; 90]; 2], &[[true; 2]; 2])
+        .map(|_| ())
+        .unwrap_err();
     assert_eq!(err.to_string(), "a batch of 3 streams was given 2 frames");
 }
 
@@ -305,18 +426,31 @@ fn bf16_weights_stay_close_to_f32_over_1200_frames() {
         root = root.max(d(132..135));
         forecast = forecast.max(d(135..153));
     }
-    println!("bf16 vs f32 weights over {frames} frames, max |Δ|: rot6d {rot:e}, root {root:e} m, forecast {forecast:e}");
+    println!(
+        "bf16 vs f32 weights over {frames} frames, max |Δ|: rot6d {rot:e}, root {root:e} m, forecast {forecast:e}"
+    );
     // bf16 keeps 8 significant bits (relative rounding 2^-9 per weight): outputs move by
     // about a percent of their range, not more.
-    assert!(rot < 0.05 && root < 0.02 && forecast < 0.05, "bf16 drifts from f32: rot6d {rot}, root {root}, forecast {forecast}");
+    assert!(
+        rot < 0.05 && root < 0.02 && forecast < 0.05,
+        "bf16 drifts from f32: rot6d {rot}, root {root}, forecast {forecast}"
+    );
     // And bf16 is as deterministic as f32: same bits on every path.
     let scalar = run_long(&bf16, KernelPath::Scalar, &t, 120);
-    assert!(same_bits(&scalar, &half[..scalar.len()]), "bf16: the portable path differs");
+    assert!(
+        same_bits(&scalar, &half[..scalar.len()]),
+        "bf16: the portable path differs"
+    );
 }
 
 /// FNV-1a over the outputs' bits: a fingerprint of a stream's results.
 fn fingerprint(values: &[f32]) -> u64 {
-    values.iter().flat_map(|v| v.to_bits().to_le_bytes()).fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    values
+        .iter()
+        .flat_map(|v| v.to_bits().to_le_bytes())
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        })
 }
 
 /// The same bits on every CPU: the fingerprint of 300 frames of the shipped weights, recorded
@@ -327,20 +461,44 @@ fn fingerprint(values: &[f32]) -> u64 {
 fn outputs_have_the_recorded_bits_on_every_cpu() {
     let (t, _) = fixture("nemo_ht_long.safetensors");
     let record = root().join("tests/golden/output_bits.json");
-    let weights = std::fs::read(root().join("weights/nemo.pt")).unwrap_or_else(|e| panic!("weights/nemo.pt: {e}"));
-    let weights_fp = format!("{:016x}", weights.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)));
+    let weights = std::fs::read(root().join("weights/nemo.pt"))
+        .unwrap_or_else(|e| panic!("weights/nemo.pt: {e}"));
+    let weights_fp = format!(
+        "{:016x}",
+        weights
+            .iter()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(*b))
+                .wrapping_mul(0x0100_0000_01b3))
+    );
     let model = model();
     let frames = 300;
-    let got: Vec<String> = KernelPath::available().into_iter().map(|p| format!("{:016x}", fingerprint(&run_long(&model, p, &t, frames)))).collect();
+    let got: Vec<String> = KernelPath::available()
+        .into_iter()
+        .map(|p| format!("{:016x}", fingerprint(&run_long(&model, p, &t, frames))))
+        .collect();
     if std::env::var("NEMO_BLESS").is_ok_and(|v| v == "1") {
         let json = serde_json::json!({"weights_fnv1a64": weights_fp, "frames": frames, "outputs_fnv1a64": got[0]});
-        std::fs::write(&record, serde_json::to_string_pretty(&json).unwrap_or_default() + "\n").unwrap_or_else(|e| panic!("{}: {e}", record.display()));
+        std::fs::write(
+            &record,
+            serde_json::to_string_pretty(&json).unwrap_or_default() + "\n",
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", record.display()));
     }
-    let text = std::fs::read_to_string(&record).unwrap_or_else(|e| panic!("{}: {e} (NEMO_BLESS=1 records it)", record.display()));
-    let want: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", record.display()));
-    assert_eq!(want["weights_fnv1a64"].as_str(), Some(weights_fp.as_str()), "weights/nemo.pt changed since the bits were recorded: rerun with NEMO_BLESS=1");
+    let text = std::fs::read_to_string(&record)
+        .unwrap_or_else(|e| panic!("{}: {e} (NEMO_BLESS=1 records it)", record.display()));
+    let want: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", record.display()));
+    assert_eq!(
+        want["weights_fnv1a64"].as_str(),
+        Some(weights_fp.as_str()),
+        "weights/nemo.pt changed since the bits were recorded: rerun with NEMO_BLESS=1"
+    );
     for (path, fp) in KernelPath::available().into_iter().zip(&got) {
-        assert_eq!(want["outputs_fnv1a64"].as_str(), Some(fp.as_str()), "{path:?} gives other bits than recorded");
+        assert_eq!(
+            want["outputs_fnv1a64"].as_str(),
+            Some(fp.as_str()),
+            "{path:?} gives other bits than recorded"
+        );
     }
 }
 
@@ -359,7 +517,12 @@ fn resetting_one_stream_of_a_split_batch_restarts_that_stream_only() {
         let inputs: Vec<_> = (0..streams).map(|k| frame_inputs(&t, k * 50 + f)).collect();
         let features: Vec<[f32; 90]> = inputs.iter().map(|i| i.0).collect();
         let observed: Vec<[bool; 2]> = inputs.iter().map(|i| i.1).collect();
-        for (k, o) in batch.step_features(&features, &observed).unwrap_or_else(|e| panic!("{e}")).iter().enumerate() {
+        for (k, o) in batch
+            .step_features(&features, &observed)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .iter()
+            .enumerate()
+        {
             got[k].extend_from_slice(&o.pose);
         }
     }

@@ -34,16 +34,26 @@ static GLOBAL: Counting = Counting;
 
 fn frame(f: usize) -> HmdFrame {
     let t = f as f32 / 60.0;
-    let pose = |x: f32, y: f32| Pose6 { rotation: glam::Quat::from_rotation_y(0.3 * t.sin()), position_m: glam::Vec3::new(x + 0.2 * t.sin(), y, 0.1 * t) };
-    HmdFrame { head: pose(0.0, 1.62), left_hand: (f % 7 != 0).then(|| pose(-0.25, 1.1)), right_hand: (f % 5 != 0).then(|| pose(0.25, 1.1)) }
+    let pose = |x: f32, y: f32| Pose6 {
+        rotation: glam::Quat::from_rotation_y(0.3 * t.sin()),
+        position_m: glam::Vec3::new(x + 0.2 * t.sin(), y, 0.1 * t),
+    };
+    HmdFrame {
+        head: pose(0.0, 1.62),
+        left_hand: (f % 7 != 0).then(|| pose(-0.25, 1.1)),
+        right_hand: (f % 5 != 0).then(|| pose(0.25, 1.1)),
+    }
 }
 
 #[test]
 fn stepping_allocates_nothing_after_the_first_frames() {
-    let model = HmdNemo::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights/nemo.pt")).unwrap_or_else(|e| panic!("{e}"));
+    let model = HmdNemo::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights/nemo.pt"))
+        .unwrap_or_else(|e| panic!("{e}"));
     for threads in [1, 2] {
         let mut session = Session::new(&model);
-        session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
+        session
+            .set_threads(threads)
+            .unwrap_or_else(|e| panic!("{e}"));
         session.set_user_height(UserHeight::Estimate);
         // Warm-up: with a pool, each worker grows its own per-thread buffer the first time a
         // frame lands on it.
@@ -55,8 +65,15 @@ fn stepping_allocates_nothing_after_the_first_frames() {
             std::hint::black_box(session.step(&frame(f)));
         }
         let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
-        let bound = if threads == 1 { 0 } else { 300 / 63 + 1 + threads };
-        assert!(n <= bound, "{threads} thread(s): {n} allocations over 300 steps of a Session (at most {bound})");
+        let bound = if threads == 1 {
+            0
+        } else {
+            300 / 63 + 1 + threads
+        };
+        assert!(
+            n <= bound,
+            "{threads} thread(s): {n} allocations over 300 steps of a Session (at most {bound})"
+        );
 
         let mut batch = SessionBatch::new(&model, 16);
         batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
@@ -66,10 +83,22 @@ fn stepping_allocates_nothing_after_the_first_frames() {
         }
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         for _ in 0..50 {
-            std::hint::black_box(batch.step(&frames).map(|p| p[0].root_m).unwrap_or_else(|e| panic!("{e}")));
+            std::hint::black_box(
+                batch
+                    .step(&frames)
+                    .map(|p| p[0].root_m)
+                    .unwrap_or_else(|e| panic!("{e}")),
+            );
         }
         let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
-        let bound = if threads == 1 { 0 } else { 50 / 63 + 1 + threads };
-        assert!(n <= bound, "{threads} thread(s): {n} allocations over 50 steps of a 16-stream batch (at most {bound})");
+        let bound = if threads == 1 {
+            0
+        } else {
+            50 / 63 + 1 + threads
+        };
+        assert!(
+            n <= bound,
+            "{threads} thread(s): {n} allocations over 50 steps of a 16-stream batch (at most {bound})"
+        );
     }
 }

@@ -8,7 +8,11 @@ fn data_dir() -> PathBuf {
     let dir = std::env::var_os("NEMO_DATA")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.cache/motion"));
-    assert!(dir.join("splits.json").exists(), "no motion data at {}: run scripts/setup.sh (it unpacks ../shared/data) or set NEMO_DATA", dir.display());
+    assert!(
+        dir.join("splits.json").exists(),
+        "no motion data at {}: run scripts/setup.sh (it unpacks ../shared/data) or set NEMO_DATA",
+        dir.display()
+    );
     dir
 }
 
@@ -30,13 +34,26 @@ fn nemo_prepare_writes_a_readable_file() {
         .arg(&out)
         .output()
         .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
-    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
     let bytes = std::fs::read(&out).unwrap_or_else(|e| panic!("{e}"));
     let st = safetensors::SafeTensors::deserialize(&bytes).unwrap_or_else(|e| panic!("{e}"));
     let frames = st.tensor("features_mc").map(|t| t.shape()[0]).unwrap_or(0);
     assert!(frames > 0);
-    for (name, shape) in [("features_ht", vec![frames, 5, 18]), ("local_rot6d", vec![frames, 22, 6]), ("visible_ht", vec![frames, 2]), ("clip_offsets", vec![4])] {
-        assert_eq!(st.tensor(name).map(|t| t.shape().to_vec()).ok(), Some(shape), "{name}");
+    for (name, shape) in [
+        ("features_ht", vec![frames, 5, 18]),
+        ("local_rot6d", vec![frames, 22, 6]),
+        ("visible_ht", vec![frames, 2]),
+        ("clip_offsets", vec![4]),
+    ] {
+        assert_eq!(
+            st.tensor(name).map(|t| t.shape().to_vec()).ok(),
+            Some(shape),
+            "{name}"
+        );
     }
     let _ = std::fs::remove_file(out);
 }
@@ -45,14 +62,33 @@ fn nemo_prepare_writes_a_readable_file() {
 fn render_skeleton_writes_a_png_and_rejects_a_frame_past_the_end() {
     let clip = data_dir().join("cmu/walk-run-jump/07_12.bvh");
     let out = temp("frame.png");
-    let ok = nemo().arg("render-skeleton").arg(&clip).args(["--frame", "30", "--out"]).arg(&out).output().unwrap_or_else(|e| panic!("{e}"));
-    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let ok = nemo()
+        .arg("render-skeleton")
+        .arg(&clip)
+        .args(["--frame", "30", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
     let png = std::fs::read(&out).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(&png[1..4], b"PNG");
-    let past = nemo().arg("render-skeleton").arg(&clip).args(["--frame", "100000", "--out"]).arg(&out).output().unwrap_or_else(|e| panic!("{e}"));
+    let past = nemo()
+        .arg("render-skeleton")
+        .arg(&clip)
+        .args(["--frame", "100000", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(!past.status.success());
     let stderr = String::from_utf8_lossy(&past.stderr);
-    assert!(stderr.contains("07_12.bvh") && stderr.contains("past the clip's end"), "{stderr}");
+    assert!(
+        stderr.contains("07_12.bvh") && stderr.contains("past the clip's end"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_file(out);
 }
 
@@ -60,12 +96,26 @@ fn render_skeleton_writes_a_png_and_rejects_a_frame_past_the_end() {
 fn prepare_names_the_file_and_line_of_a_broken_clip() {
     let dir = temp("broken");
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
-    std::fs::write(dir.join("splits.json"), r#"{"bad.bvh": "train"}"#).unwrap_or_else(|e| panic!("{e}"));
-    std::fs::write(dir.join("bad.bvh"), "HIERARCHY\nROOT hip\n{\n  OFFSET 0 0 zero\n").unwrap_or_else(|e| panic!("{e}"));
-    let out = nemo().args(["prepare", "--split", "train", "--data"]).arg(&dir).arg("--out").arg(dir.join("x.safetensors")).output().unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("splits.json"), r#"{"bad.bvh": "train"}"#)
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(
+        dir.join("bad.bvh"),
+        "HIERARCHY\nROOT hip\n{\n  OFFSET 0 0 zero\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let out = nemo()
+        .args(["prepare", "--split", "train", "--data"])
+        .arg(&dir)
+        .arg("--out")
+        .arg(dir.join("x.safetensors"))
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("bad.bvh:4:") && stderr.contains("OFFSET of joint 'hip' z"), "{stderr}");
+    assert!(
+        stderr.contains("bad.bvh:4:") && stderr.contains("OFFSET of joint 'hip' z"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -79,8 +129,18 @@ fn write_log_with(name: &str, text: &str) -> PathBuf {
 fn real_log_lines(case: &str) -> Vec<String> {
     let out = temp(&format!("{case}-source.nemolog"));
     let clip = data_dir().join("cmu/walk-run-jump/07_01.bvh");
-    let made = nemo().args(["log", "from-bvh"]).arg(&clip).args(["--scenario", "mc", "--duration-s", "0.05", "--out"]).arg(&out).output().unwrap_or_else(|e| panic!("{e}"));
-    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let made = nemo()
+        .args(["log", "from-bvh"])
+        .arg(&clip)
+        .args(["--scenario", "mc", "--duration-s", "0.05", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
     let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_file(out);
     text.lines().map(str::to_string).collect()
@@ -89,12 +149,23 @@ fn real_log_lines(case: &str) -> Vec<String> {
 /// `nemo log info` on a log whose line `n` (1-based) is replaced: fails, naming file and line.
 fn info_fails(case: &str, n: usize, edit: impl Fn(&str) -> String, expect: &str) {
     let lines = real_log_lines(case);
-    let text: String = lines.iter().enumerate().map(|(i, l)| if i + 1 == n { edit(l) } else { l.clone() } + "\n").collect();
+    let text: String = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| if i + 1 == n { edit(l) } else { l.clone() } + "\n")
+        .collect();
     let path = write_log_with(&format!("{case}.nemolog"), &text);
-    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
+    let out = nemo()
+        .args(["log", "info"])
+        .arg(&path)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{case}: accepted");
-    assert!(stderr.contains(&format!("{}:{n}:", path.display())), "{case}: {stderr}");
+    assert!(
+        stderr.contains(&format!("{}:{n}:", path.display())),
+        "{case}: {stderr}"
+    );
     assert!(stderr.contains(expect), "{case}: {stderr}");
     let _ = std::fs::remove_file(path);
 }
@@ -102,10 +173,24 @@ fn info_fails(case: &str, n: usize, edit: impl Fn(&str) -> String, expect: &str)
 #[test]
 fn log_info_describes_the_demo_log() {
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../demo/walk-ht.nemolog");
-    let out = nemo().args(["log", "info"]).arg(&demo).output().unwrap_or_else(|e| panic!("{e}"));
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = nemo()
+        .args(["log", "info"])
+        .arg(&demo)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
-    for want in ["frames: 1224", "duration: 20.383 s", "rate: 60.000 Hz", "ground truth: yes", "scenario: ht"] {
+    for want in [
+        "frames: 1224",
+        "duration: 20.383 s",
+        "rate: 60.000 Hz",
+        "ground truth: yes",
+        "scenario: ht",
+    ] {
         assert!(text.contains(want), "missing '{want}' in:\n{text}");
     }
 }
@@ -122,7 +207,12 @@ fn log_info_rejects_nan() {
 
 #[test]
 fn log_info_rejects_an_infinite_number() {
-    info_fails("inf", 2, |l| l.replacen("\"t\":0.0", "\"t\":1e999", 1), "out of range");
+    info_fails(
+        "inf",
+        2,
+        |l| l.replacen("\"t\":0.0", "\"t\":1e999", 1),
+        "out of range",
+    );
 }
 
 /// The line with its first quaternion (the head's) replaced by `q`.
@@ -134,35 +224,62 @@ fn with_head_q(line: &str, q: &str) -> String {
 
 #[test]
 fn log_info_rejects_a_zero_quaternion() {
-    info_fails("zero-q", 3, |l| with_head_q(l, "0,0,0,0"), "head.q: not a unit quaternion");
+    info_fails(
+        "zero-q",
+        3,
+        |l| with_head_q(l, "0,0,0,0"),
+        "head.q: not a unit quaternion",
+    );
 }
 
 #[test]
 fn log_info_rejects_a_non_unit_quaternion() {
-    info_fails("scaled-q", 3, |l| with_head_q(l, "0,0,0,2"), "not a unit quaternion (norm 2");
+    info_fails(
+        "scaled-q",
+        3,
+        |l| with_head_q(l, "0,0,0,2"),
+        "not a unit quaternion (norm 2",
+    );
 }
 
 #[test]
 fn log_info_rejects_time_going_backwards() {
-    info_fails("backwards", 4, |l| {
-        let i = l.find("\"t\":").map_or(0, |i| i + 4);
-        let j = i + l[i..].find(',').unwrap_or(0);
-        format!("{}0.001{}", &l[..i], &l[j..])
-    }, "t: time goes backwards");
+    info_fails(
+        "backwards",
+        4,
+        |l| {
+            let i = l.find("\"t\":").map_or(0, |i| i + 4);
+            let j = i + l[i..].find(',').unwrap_or(0);
+            format!("{}0.001{}", &l[..i], &l[j..])
+        },
+        "t: time goes backwards",
+    );
 }
 
 #[test]
 fn log_info_rejects_a_missing_field() {
-    info_fails("missing", 2, |l| l.replacen("\"head\":", "\"hed\":", 1), "unknown field `hed`");
+    info_fails(
+        "missing",
+        2,
+        |l| l.replacen("\"head\":", "\"hed\":", 1),
+        "unknown field `hed`",
+    );
 }
 
 #[test]
 fn log_info_rejects_an_empty_file() {
     let path = write_log_with("empty.nemolog", "");
-    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
+    let out = nemo()
+        .args(["log", "info"])
+        .arg(&path)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains(&format!("{}:1: empty file", path.display())), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{}:1: empty file", path.display())),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -171,10 +288,21 @@ fn log_info_rejects_a_truncated_last_line() {
     let mut text: String = lines.iter().map(|l| l.clone() + "\n").collect();
     text.truncate(text.len() - 25);
     let path = write_log_with("truncated.nemolog", &text);
-    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
+    let out = nemo()
+        .args(["log", "info"])
+        .arg(&path)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains(&format!("{}:{}: truncated last line", path.display(), lines.len())), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "{}:{}: truncated last line",
+            path.display(),
+            lines.len()
+        )),
+        "{stderr}"
+    );
 }
 
 fn weights() -> PathBuf {
@@ -183,7 +311,10 @@ fn weights() -> PathBuf {
 
 #[test]
 fn bench_writes_its_medians_for_threads_batches_and_bf16() {
-    for (extra, batch) in [(vec!["--threads", "2"], 1), (vec!["--batch", "3", "--bf16"], 3)] {
+    for (extra, batch) in [
+        (vec!["--threads", "2"], 1),
+        (vec!["--batch", "3", "--bf16"], 3),
+    ] {
         let json = temp(&format!("bench-{batch}.json"));
         let out = nemo()
             .args(["bench", "--weights"])
@@ -194,7 +325,11 @@ fn bench_writes_its_medians_for_threads_batches_and_bf16() {
             .arg(&json)
             .output()
             .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let text = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("{e}"));
         let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
         for key in ["step_us_median", "floor_us", "frames"] {
@@ -206,7 +341,14 @@ fn bench_writes_its_medians_for_threads_batches_and_bf16() {
 
 #[test]
 fn bench_refuses_zero_threads() {
-    let out = nemo().args(["bench", "--weights"]).arg(weights()).args(["--threads", "0"]).output().unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
+    let out = nemo()
+        .args(["bench", "--weights"])
+        .arg(weights())
+        .args(["--threads", "0"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--threads and --batch must be at least 1"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--threads and --batch must be at least 1")
+    );
 }

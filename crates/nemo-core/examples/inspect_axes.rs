@@ -14,9 +14,21 @@ fn main() {
     for f in 0..r.motion.len() {
         let (q, _) = bvh.local(s, Some(f + r.first_source_frame));
         let v = quat_to_axis_angle(q);
-        if v.length() > 0.35 { sx += v.x.abs(); st += v.length(); }
+        if v.length() > 0.35 {
+            sx += v.x.abs();
+            st += v.length();
+        }
         let c = quat_to_axis_angle(r.motion.poses[f].local_rotations[j]);
-        if c.length() > 0.35 { cx += c.x.abs(); ct += c.length(); axis_sum += c; }
+        if c.length() > 0.35 {
+            cx += c.x.abs();
+            ct += c.length();
+            axis_sum += c;
+        }
     }
-    println!("source x-share {:.2}  canonical x-share {:.2} mean axis {:?}", sx / st, cx / ct, axis_sum.normalize());
+    println!(
+        "source x-share {:.2}  canonical x-share {:.2} mean axis {:?}",
+        sx / st,
+        cx / ct,
+        axis_sum.normalize()
+    );
 }

@@ -63,13 +63,24 @@ pub enum DatasetError {
 /// sorted by path.
 pub fn split_clips(data_dir: &Path, split: &str) -> Result<Vec<PathBuf>, DatasetError> {
     let path = data_dir.join("splits.json");
-    let err = |why: String| DatasetError::Splits { path: path.display().to_string(), why };
+    let err = |why: String| DatasetError::Splits {
+        path: path.display().to_string(),
+        why,
+    };
     let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
-    let map: HashMap<String, String> = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
-    let mut clips: Vec<PathBuf> = map.into_iter().filter(|(_, s)| s == split).map(|(p, _)| data_dir.join(p)).collect();
+    let map: HashMap<String, String> =
+        serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+    let mut clips: Vec<PathBuf> = map
+        .into_iter()
+        .filter(|(_, s)| s == split)
+        .map(|(p, _)| data_dir.join(p))
+        .collect();
     clips.sort();
     if clips.is_empty() {
-        return Err(DatasetError::EmptySplit { path: path.display().to_string(), split: split.to_string() });
+        return Err(DatasetError::EmptySplit {
+            path: path.display().to_string(),
+            split: split.to_string(),
+        });
     }
     Ok(clips)
 }
@@ -93,7 +104,12 @@ pub struct PreparedClip {
 }
 
 /// The features of a canonical motion as a headset would report it under `scenario`.
-pub fn encode_motion(motion: &Motion, skeleton: &Skeleton, frustum: &Frustum, scenario: Scenario) -> Vec<crate::headset::EncodedFrame> {
+pub fn encode_motion(
+    motion: &Motion,
+    skeleton: &Skeleton,
+    frustum: &Frustum,
+    scenario: Scenario,
+) -> Vec<crate::headset::EncodedFrame> {
     let mut encoder = SignalEncoder::new(motion.fps);
     motion
         .poses
@@ -106,7 +122,12 @@ pub fn encode_motion(motion: &Motion, skeleton: &Skeleton, frustum: &Frustum, sc
 }
 
 /// Read, retarget, resample and encode one clip.
-pub fn prepare_clip(path: &Path, name: &str, skeleton: &Skeleton, frustum: &Frustum) -> Result<PreparedClip, DatasetError> {
+pub fn prepare_clip(
+    path: &Path,
+    name: &str,
+    skeleton: &Skeleton,
+    frustum: &Frustum,
+) -> Result<PreparedClip, DatasetError> {
     let bvh = read_bvh(path)?;
     let origin = path.display().to_string();
     let retargeted = retarget(&bvh, skeleton, &origin)?;
@@ -115,14 +136,21 @@ pub fn prepare_clip(path: &Path, name: &str, skeleton: &Skeleton, frustum: &Frus
     let motion = retargeted.motion.resampled(CANONICAL_FPS);
     let mc = encode_motion(&motion, skeleton, frustum, Scenario::Mc);
     let ht = encode_motion(&motion, skeleton, frustum, Scenario::Ht);
-    let joints_world_m = motion.poses.iter().map(|p| p.world(skeleton).map(|j| j.position_m)).collect();
+    let joints_world_m = motion
+        .poses
+        .iter()
+        .map(|p| p.world(skeleton).map(|j| j.position_m))
+        .collect();
     let target_root = motion
         .poses
         .iter()
         .zip(&mc)
         .map(|(p, e)| {
             let heading_from_world = e.heading.rotation.conjugate();
-            (heading_from_world * p.local_rotations[joint::PELVIS], e.heading.inverse_transform_point(p.root_m))
+            (
+                heading_from_world * p.local_rotations[joint::PELVIS],
+                e.heading.inverse_transform_point(p.root_m),
+            )
         })
         .collect();
     Ok(PreparedClip {
@@ -131,7 +159,10 @@ pub fn prepare_clip(path: &Path, name: &str, skeleton: &Skeleton, frustum: &Frus
         features_mc: mc.iter().map(|e| e.features).collect(),
         features_ht: ht.iter().map(|e| e.features).collect(),
         visible_ht: ht.iter().map(|e| e.observed).collect(),
-        heading_yaw_rad: mc.iter().map(|e| crate::rotation::heading_yaw_rad(e.heading.rotation).unwrap_or(0.0)).collect(),
+        heading_yaw_rad: mc
+            .iter()
+            .map(|e| crate::rotation::heading_yaw_rad(e.heading.rotation).unwrap_or(0.0))
+            .collect(),
         heading_origin_m: mc.iter().map(|e| e.heading.position_m).collect(),
         joints_world_m,
         target_root,
@@ -142,12 +173,19 @@ pub fn prepare_clip(path: &Path, name: &str, skeleton: &Skeleton, frustum: &Frus
 
 /// Mean distance [m] between the retargeted head, left and right wrist and the source's
 /// (scaled and floor-shifted like the root), over the source frames.
-pub fn retarget_error_m(retargeted: &crate::retarget::Retargeted, bvh: &crate::bvh::Bvh, skeleton: &Skeleton) -> [f32; 3] {
+pub fn retarget_error_m(
+    retargeted: &crate::retarget::Retargeted,
+    bvh: &crate::bvh::Bvh,
+    skeleton: &Skeleton,
+) -> [f32; 3] {
     let mut sum = [0.0f64; 3];
     for (f, pose) in retargeted.motion.poses.iter().enumerate() {
         let canonical = pose.world(skeleton);
         let source = retargeted.source_world(bvh, f);
-        for (k, j) in [joint::HEAD, joint::LEFT_WRIST, joint::RIGHT_WRIST].into_iter().enumerate() {
+        for (k, j) in [joint::HEAD, joint::LEFT_WRIST, joint::RIGHT_WRIST]
+            .into_iter()
+            .enumerate()
+        {
             if let Some(p) = retargeted.source_position_m(&source, j) {
                 sum[k] += f64::from((canonical[j].position_m - p).length());
             }
@@ -173,8 +211,17 @@ fn i64_bytes(values: impl IntoIterator<Item = i64>) -> Vec<u8> {
 }
 
 /// Write prepared clips as one safetensors file (layout in the module doc).
-pub fn write_prepared(clips: &[PreparedClip], split: &str, skeleton: &Skeleton, frustum: &Frustum, out: &Path) -> Result<(), DatasetError> {
-    let err = |why: String| DatasetError::Write { path: out.display().to_string(), why };
+pub fn write_prepared(
+    clips: &[PreparedClip],
+    split: &str,
+    skeleton: &Skeleton,
+    frustum: &Frustum,
+    out: &Path,
+) -> Result<(), DatasetError> {
+    let err = |why: String| DatasetError::Write {
+        path: out.display().to_string(),
+        why,
+    };
     let n: usize = clips.iter().map(|c| c.motion.len()).sum();
     let mut offsets = vec![0i64];
     for c in clips {
@@ -182,36 +229,113 @@ pub fn write_prepared(clips: &[PreparedClip], split: &str, skeleton: &Skeleton, 
     }
     let all = || clips.iter();
     let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = vec![
-        ("clip_offsets".into(), Dtype::I64, vec![clips.len() + 1], i64_bytes(offsets)),
-        ("features_mc".into(), Dtype::F32, vec![n, 5, 18], f32_bytes(all().flat_map(|c| c.features_mc.iter().flatten().copied()))),
-        ("features_ht".into(), Dtype::F32, vec![n, 5, 18], f32_bytes(all().flat_map(|c| c.features_ht.iter().flatten().copied()))),
-        ("visible_ht".into(), Dtype::U8, vec![n, 2], all().flat_map(|c| c.visible_ht.iter().flat_map(|v| v.map(u8::from))).collect()),
+        (
+            "clip_offsets".into(),
+            Dtype::I64,
+            vec![clips.len() + 1],
+            i64_bytes(offsets),
+        ),
+        (
+            "features_mc".into(),
+            Dtype::F32,
+            vec![n, 5, 18],
+            f32_bytes(all().flat_map(|c| c.features_mc.iter().flatten().copied())),
+        ),
+        (
+            "features_ht".into(),
+            Dtype::F32,
+            vec![n, 5, 18],
+            f32_bytes(all().flat_map(|c| c.features_ht.iter().flatten().copied())),
+        ),
+        (
+            "visible_ht".into(),
+            Dtype::U8,
+            vec![n, 2],
+            all()
+                .flat_map(|c| c.visible_ht.iter().flat_map(|v| v.map(u8::from)))
+                .collect(),
+        ),
         (
             "local_rot6d".into(),
             Dtype::F32,
             vec![n, JOINT_COUNT, 6],
-            f32_bytes(all().flat_map(|c| c.motion.poses.iter().flat_map(|p| p.local_rotations.iter().flat_map(|q| quat_to_6d(*q))))),
+            f32_bytes(all().flat_map(|c| {
+                c.motion
+                    .poses
+                    .iter()
+                    .flat_map(|p| p.local_rotations.iter().flat_map(|q| quat_to_6d(*q)))
+            })),
         ),
-        ("root_world_m".into(), Dtype::F32, vec![n, 3], f32_bytes(all().flat_map(|c| c.motion.poses.iter().flat_map(|p| p.root_m.to_array())))),
+        (
+            "root_world_m".into(),
+            Dtype::F32,
+            vec![n, 3],
+            f32_bytes(all().flat_map(|c| c.motion.poses.iter().flat_map(|p| p.root_m.to_array()))),
+        ),
         (
             "joints_world_m".into(),
             Dtype::F32,
             vec![n, JOINT_COUNT, 3],
-            f32_bytes(all().flat_map(|c| c.joints_world_m.iter().flat_map(|js| js.iter().flat_map(|p| p.to_array())))),
+            f32_bytes(all().flat_map(|c| {
+                c.joints_world_m
+                    .iter()
+                    .flat_map(|js| js.iter().flat_map(|p| p.to_array()))
+            })),
         ),
-        ("heading_yaw_rad".into(), Dtype::F32, vec![n], f32_bytes(all().flat_map(|c| c.heading_yaw_rad.iter().copied()))),
-        ("heading_origin_m".into(), Dtype::F32, vec![n, 3], f32_bytes(all().flat_map(|c| c.heading_origin_m.iter().flat_map(|p| p.to_array())))),
-        ("target_root_rot6d".into(), Dtype::F32, vec![n, 6], f32_bytes(all().flat_map(|c| c.target_root.iter().flat_map(|(q, _)| quat_to_6d(*q))))),
-        ("target_root_m".into(), Dtype::F32, vec![n, 3], f32_bytes(all().flat_map(|c| c.target_root.iter().flat_map(|(_, p)| p.to_array())))),
-        ("skeleton_offsets_m".into(), Dtype::F32, vec![JOINT_COUNT, 3], f32_bytes(skeleton.offsets_m.iter().flat_map(|o| o.to_array()))),
-        ("skeleton_parents".into(), Dtype::I64, vec![JOINT_COUNT], i64_bytes(PARENTS.iter().map(|p| p.map_or(-1, |p| p as i64)))),
+        (
+            "heading_yaw_rad".into(),
+            Dtype::F32,
+            vec![n],
+            f32_bytes(all().flat_map(|c| c.heading_yaw_rad.iter().copied())),
+        ),
+        (
+            "heading_origin_m".into(),
+            Dtype::F32,
+            vec![n, 3],
+            f32_bytes(all().flat_map(|c| c.heading_origin_m.iter().flat_map(|p| p.to_array()))),
+        ),
+        (
+            "target_root_rot6d".into(),
+            Dtype::F32,
+            vec![n, 6],
+            f32_bytes(all().flat_map(|c| c.target_root.iter().flat_map(|(q, _)| quat_to_6d(*q)))),
+        ),
+        (
+            "target_root_m".into(),
+            Dtype::F32,
+            vec![n, 3],
+            f32_bytes(all().flat_map(|c| c.target_root.iter().flat_map(|(_, p)| p.to_array()))),
+        ),
+        (
+            "skeleton_offsets_m".into(),
+            Dtype::F32,
+            vec![JOINT_COUNT, 3],
+            f32_bytes(skeleton.offsets_m.iter().flat_map(|o| o.to_array())),
+        ),
+        (
+            "skeleton_parents".into(),
+            Dtype::I64,
+            vec![JOINT_COUNT],
+            i64_bytes(PARENTS.iter().map(|p| p.map_or(-1, |p| p as i64))),
+        ),
     ];
     tensors.sort_by(|a, b| a.0.cmp(&b.0));
     let views = tensors
         .iter()
-        .map(|(name, dtype, shape, bytes)| TensorView::new(*dtype, shape.clone(), bytes).map(|v| (name.clone(), v)).map_err(|e| err(e.to_string())))
+        .map(|(name, dtype, shape, bytes)| {
+            TensorView::new(*dtype, shape.clone(), bytes)
+                .map(|v| (name.clone(), v))
+                .map_err(|e| err(e.to_string()))
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    let entries: Vec<ClipEntry> = clips.iter().map(|c| ClipEntry { name: c.name.clone(), source: c.source.to_string(), frames: c.motion.len() }).collect();
+    let entries: Vec<ClipEntry> = clips
+        .iter()
+        .map(|c| ClipEntry {
+            name: c.name.clone(),
+            source: c.source.to_string(),
+            frames: c.motion.len(),
+        })
+        .collect();
     let metadata: HashMap<String, String> = [
         ("format", "nemo-prepared".to_string()),
         ("version", PREPARED_FORMAT_VERSION.to_string()),
@@ -219,7 +343,10 @@ pub fn write_prepared(clips: &[PreparedClip], split: &str, skeleton: &Skeleton, 
         ("split", split.to_string()),
         ("clips", to_json(&entries)),
         ("frustum", to_json(frustum)),
-        ("eyes_from_head_joint_m", to_json(&EYES_FROM_HEAD_JOINT_M.to_array())),
+        (
+            "eyes_from_head_joint_m",
+            to_json(&EYES_FROM_HEAD_JOINT_M.to_array()),
+        ),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))

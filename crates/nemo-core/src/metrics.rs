@@ -36,13 +36,22 @@ fn mean_over(err: &[[f64; JOINT_COUNT]], joints: &[usize]) -> f64 {
     if err.is_empty() {
         return 0.0;
     }
-    let sum: f64 = err.iter().map(|e| joints.iter().map(|j| e[*j]).sum::<f64>()).sum();
+    let sum: f64 = err
+        .iter()
+        .map(|e| joints.iter().map(|j| e[*j]).sum::<f64>())
+        .sum();
     sum / (err.len() * joints.len()) as f64
 }
 
 /// Metrics of one sequence: predicted and true local rotations (root first) and world joint
 /// positions [m] per frame, at `fps`.
-pub fn sequence_metrics(pred_rot: &[[Quat; JOINT_COUNT]], gt_rot: &[[Quat; JOINT_COUNT]], pred_p: &[[Vec3; JOINT_COUNT]], gt_p: &[[Vec3; JOINT_COUNT]], fps: f64) -> Metrics {
+pub fn sequence_metrics(
+    pred_rot: &[[Quat; JOINT_COUNT]],
+    gt_rot: &[[Quat; JOINT_COUNT]],
+    pred_p: &[[Vec3; JOINT_COUNT]],
+    gt_p: &[[Vec3; JOINT_COUNT]],
+    fps: f64,
+) -> Metrics {
     let all: Vec<usize> = (0..JOINT_COUNT).collect();
     let pi = std::f64::consts::PI;
     let mut rot_sum = 0.0f64;
@@ -57,9 +66,19 @@ pub fn sequence_metrics(pred_rot: &[[Quat; JOINT_COUNT]], gt_rot: &[[Quat; JOINT
     }
     let mpjre_deg = (rot_sum / (pred_rot.len().max(1) * 21 * 3) as f64).to_degrees();
     let dist = |a: Vec3, b: Vec3| f64::from((a - b).length());
-    let err: Vec<[f64; JOINT_COUNT]> = pred_p.iter().zip(gt_p).map(|(p, g)| std::array::from_fn(|j| dist(p[j], g[j]))).collect();
+    let err: Vec<[f64; JOINT_COUNT]> = pred_p
+        .iter()
+        .zip(gt_p)
+        .map(|(p, g)| std::array::from_fn(|j| dist(p[j], g[j])))
+        .collect();
     let verr: Vec<[f64; JOINT_COUNT]> = (1..pred_p.len())
-        .map(|t| std::array::from_fn(|j| f64::from(((pred_p[t][j] - pred_p[t - 1][j]) - (gt_p[t][j] - gt_p[t - 1][j])).length()) * fps))
+        .map(|t| {
+            std::array::from_fn(|j| {
+                f64::from(
+                    ((pred_p[t][j] - pred_p[t - 1][j]) - (gt_p[t][j] - gt_p[t - 1][j])).length(),
+                ) * fps
+            })
+        })
         .collect();
     let jitter: Vec<[f64; JOINT_COUNT]> = (3..pred_p.len())
         .map(|t| {
@@ -107,12 +126,31 @@ pub fn mean_over_sequences(per_sequence: &[Metrics], frames: usize) -> Summary {
 
 /// The Markdown table the Python evaluation prints, one row per (label, summary).
 pub fn markdown_table(rows: &[(String, Summary)]) -> String {
-    let mut s = String::from("| model | MPJRE ° | MPJPE cm | MPJVE cm/s | Jitter 10² m/s³ | upper MPJPE | lower MPJPE | head&hands MPJPE | upper MPJVE | lower MPJVE | head&hands MPJVE |\n");
+    let mut s = String::from(
+        "| model | MPJRE ° | MPJPE cm | MPJVE cm/s | Jitter 10² m/s³ | upper MPJPE | lower MPJPE | head&hands MPJPE | upper MPJVE | lower MPJVE | head&hands MPJVE |\n",
+    );
     s += &format!("|{}\n", "---|".repeat(11));
     for (label, sum) in rows {
         let m = &sum.metrics;
-        let v = [m.mpjre_deg, m.mpjpe_cm, m.mpjve_cm_s, m.jitter_1e2_m_s3, m.upper_mpjpe_cm, m.lower_mpjpe_cm, m.hh_mpjpe_cm, m.upper_mpjve_cm_s, m.lower_mpjve_cm_s, m.hh_mpjve_cm_s];
-        s += &format!("| {label} | {} |\n", v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(" | "));
+        let v = [
+            m.mpjre_deg,
+            m.mpjpe_cm,
+            m.mpjve_cm_s,
+            m.jitter_1e2_m_s3,
+            m.upper_mpjpe_cm,
+            m.lower_mpjpe_cm,
+            m.hh_mpjpe_cm,
+            m.upper_mpjve_cm_s,
+            m.lower_mpjve_cm_s,
+            m.hh_mpjve_cm_s,
+        ];
+        s += &format!(
+            "| {label} | {} |\n",
+            v.iter()
+                .map(|x| format!("{x:.2}"))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
     }
     s
 }
@@ -122,7 +160,10 @@ mod tests {
     use super::*;
 
     fn still(t: usize) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) {
-        (vec![[Quat::IDENTITY; JOINT_COUNT]; t], vec![[Vec3::ZERO; JOINT_COUNT]; t])
+        (
+            vec![[Quat::IDENTITY; JOINT_COUNT]; t],
+            vec![[Vec3::ZERO; JOINT_COUNT]; t],
+        )
     }
 
     #[test]
@@ -135,15 +176,27 @@ mod tests {
             }
         }
         let m = sequence_metrics(&r, &r, &q, &p, 60.0);
-        assert!((m.mpjpe_cm - 3.0).abs() < 1e-5 && m.mpjve_cm_s.abs() < 1e-6 && (m.hh_mpjpe_cm - 3.0).abs() < 1e-5);
+        assert!(
+            (m.mpjpe_cm - 3.0).abs() < 1e-5
+                && m.mpjve_cm_s.abs() < 1e-6
+                && (m.hh_mpjpe_cm - 3.0).abs() < 1e-5
+        );
         let mut w = p.clone();
         for (t, f) in w.iter_mut().enumerate() {
             f[20].y = 0.01 * t as f32;
         }
         let m = sequence_metrics(&r, &r, &w, &p, 60.0);
-        assert!((m.mpjve_cm_s - 60.0 / 22.0).abs() < 1e-3, "{}", m.mpjve_cm_s);
+        assert!(
+            (m.mpjve_cm_s - 60.0 / 22.0).abs() < 1e-3,
+            "{}",
+            m.mpjve_cm_s
+        );
         assert!((m.hh_mpjve_cm_s - 20.0).abs() < 1e-3);
-        assert!(m.jitter_1e2_m_s3.abs() < 1e-2, "constant velocity: {}", m.jitter_1e2_m_s3);
+        assert!(
+            m.jitter_1e2_m_s3.abs() < 1e-2,
+            "constant velocity: {}",
+            m.jitter_1e2_m_s3
+        );
     }
 
     #[test]
@@ -157,15 +210,36 @@ mod tests {
             gt[f][5] = Quat::from_rotation_z(-std::f32::consts::PI + 0.01);
         }
         let m = sequence_metrics(&pred, &gt, &p, &p, 60.0);
-        assert!((m.mpjre_deg - 0.02f64.to_degrees() / 63.0).abs() < 1e-3, "{}", m.mpjre_deg);
+        assert!(
+            (m.mpjre_deg - 0.02f64.to_degrees() / 63.0).abs() < 1e-3,
+            "{}",
+            m.mpjre_deg
+        );
     }
 
     #[test]
     fn json_keys_are_the_contract() {
-        let s = serde_json::to_value(mean_over_sequences(&[Metrics::default()], 10)).unwrap_or_default();
-        let mut keys: Vec<&str> = s.as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
+        let s = serde_json::to_value(mean_over_sequences(&[Metrics::default()], 10))
+            .unwrap_or_default();
+        let mut keys: Vec<&str> = s
+            .as_object()
+            .map(|o| o.keys().map(String::as_str).collect())
+            .unwrap_or_default();
         keys.sort();
-        let mut want = vec!["mpjre_deg", "mpjpe_cm", "mpjve_cm_s", "jitter_1e2_m_s3", "upper_mpjpe_cm", "lower_mpjpe_cm", "hh_mpjpe_cm", "upper_mpjve_cm_s", "lower_mpjve_cm_s", "hh_mpjve_cm_s", "frames", "clips"];
+        let mut want = vec![
+            "mpjre_deg",
+            "mpjpe_cm",
+            "mpjve_cm_s",
+            "jitter_1e2_m_s3",
+            "upper_mpjpe_cm",
+            "lower_mpjpe_cm",
+            "hh_mpjpe_cm",
+            "upper_mpjve_cm_s",
+            "lower_mpjve_cm_s",
+            "hh_mpjve_cm_s",
+            "frames",
+            "clips",
+        ];
         want.sort();
         assert_eq!(keys, want);
     }

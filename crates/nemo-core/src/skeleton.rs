@@ -102,28 +102,28 @@ pub mod parts {
 /// Proportions follow SMPL's neutral template, symmetrised (left = right mirrored in X),
 /// with the arms straightened into a T.
 pub const REST_OFFSETS_M: [[f32; 3]; JOINT_COUNT] = [
-    [0.0, 0.95, 0.0],      // pelvis (root translation at rest)
-    [0.07, -0.09, 0.0],    // left_hip
-    [-0.07, -0.09, 0.0],   // right_hip
-    [0.0, 0.11, -0.02],    // spine1
-    [0.035, -0.385, 0.0],  // left_knee
-    [-0.035, -0.385, 0.0], // right_knee
-    [0.0, 0.135, 0.015],   // spine2
-    [-0.01, -0.40, -0.04], // left_ankle
-    [0.01, -0.40, -0.04],  // right_ankle
-    [0.0, 0.055, 0.0],     // spine3
+    [0.0, 0.95, 0.0],        // pelvis (root translation at rest)
+    [0.07, -0.09, 0.0],      // left_hip
+    [-0.07, -0.09, 0.0],     // right_hip
+    [0.0, 0.11, -0.02],      // spine1
+    [0.035, -0.385, 0.0],    // left_knee
+    [-0.035, -0.385, 0.0],   // right_knee
+    [0.0, 0.135, 0.015],     // spine2
+    [-0.01, -0.40, -0.04],   // left_ankle
+    [0.01, -0.40, -0.04],    // right_ankle
+    [0.0, 0.055, 0.0],       // spine3
     [0.025, -0.055, 0.125],  // left_foot
     [-0.025, -0.055, 0.125], // right_foot
-    [0.0, 0.215, -0.035],  // neck
-    [0.075, 0.12, -0.035], // left_collar
-    [-0.075, 0.12, -0.035], // right_collar
-    [0.0, 0.08, 0.045],    // head
-    [0.095, 0.03, -0.01],  // left_shoulder
-    [-0.095, 0.03, -0.01], // right_shoulder
-    [0.26, 0.0, -0.02],    // left_elbow
-    [-0.26, 0.0, -0.02],   // right_elbow
-    [0.25, 0.0, 0.0],      // left_wrist
-    [-0.25, 0.0, 0.0],     // right_wrist
+    [0.0, 0.215, -0.035],    // neck
+    [0.075, 0.12, -0.035],   // left_collar
+    [-0.075, 0.12, -0.035],  // right_collar
+    [0.0, 0.08, 0.045],      // head
+    [0.095, 0.03, -0.01],    // left_shoulder
+    [-0.095, 0.03, -0.01],   // right_shoulder
+    [0.26, 0.0, -0.02],      // left_elbow
+    [-0.26, 0.0, -0.02],     // right_elbow
+    [0.25, 0.0, 0.0],        // left_wrist
+    [-0.25, 0.0, 0.0],       // right_wrist
 ];
 
 /// Height of the top of the head above the head joint in the rest pose [m]; with it the
@@ -139,12 +139,16 @@ pub struct Skeleton {
 
 impl Skeleton {
     pub fn neutral() -> Self {
-        Self { offsets_m: REST_OFFSETS_M.map(Vec3::from_array) }
+        Self {
+            offsets_m: REST_OFFSETS_M.map(Vec3::from_array),
+        }
     }
 
     /// The same body uniformly scaled by `factor` (e.g. user height / neutral height).
     pub fn scaled(&self, factor: f32) -> Self {
-        Self { offsets_m: self.offsets_m.map(|o| o * factor) }
+        Self {
+            offsets_m: self.offsets_m.map(|o| o * factor),
+        }
     }
 
     /// Joint positions in the rest pose, world frame [m].
@@ -194,14 +198,37 @@ mod tests {
     #[test]
     fn neutral_body_is_symmetric_and_about_1_75_m() {
         let s = Skeleton::neutral();
-        let pairs = [(1, 2), (4, 5), (7, 8), (10, 11), (13, 14), (16, 17), (18, 19), (20, 21)];
+        let pairs = [
+            (1, 2),
+            (4, 5),
+            (7, 8),
+            (10, 11),
+            (13, 14),
+            (16, 17),
+            (18, 19),
+            (20, 21),
+        ];
         let rest = s.rest_positions_m();
         for (l, r) in pairs {
             let (a, b) = (s.offsets_m[l], s.offsets_m[r]);
-            assert_eq!(a, Vec3::new(-b.x, b.y, b.z), "{} vs {}", JOINT_NAMES[l], JOINT_NAMES[r]);
-            assert!(rest[l].x > 0.05, "left joints lie at +X: {}", JOINT_NAMES[l]);
+            assert_eq!(
+                a,
+                Vec3::new(-b.x, b.y, b.z),
+                "{} vs {}",
+                JOINT_NAMES[l],
+                JOINT_NAMES[r]
+            );
+            assert!(
+                rest[l].x > 0.05,
+                "left joints lie at +X: {}",
+                JOINT_NAMES[l]
+            );
         }
-        assert!((s.height_m() - 1.745).abs() < 1e-4, "height {}", s.height_m());
+        assert!(
+            (s.height_m() - 1.745).abs() < 1e-4,
+            "height {}",
+            s.height_m()
+        );
         assert!(rest[joint::LEFT_FOOT].y > 0.0 && rest[joint::LEFT_FOOT].y < 0.05);
         assert!(rest[joint::LEFT_WRIST].x > 0.6, "T-pose arms along X");
         assert!((s.scaled(2.0).height_m() - 3.49).abs() < 1e-3);

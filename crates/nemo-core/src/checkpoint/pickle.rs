@@ -81,7 +81,12 @@ enum Value {
 
 /// Interpret `data.pkl`: the state_dict's (name, tensor) pairs in file order.
 pub fn read_state_dict(bytes: &[u8]) -> Result<Vec<(String, TensorRef)>, PickleError> {
-    let mut m = Machine { bytes, pos: 0, stack: Vec::new(), memo: HashMap::new() };
+    let mut m = Machine {
+        bytes,
+        pos: 0,
+        stack: Vec::new(),
+        memo: HashMap::new(),
+    };
     let value = m.run()?;
     let Value::Dict(items) = value else {
         return Err(m.err("the pickle is not a dict of tensors (a state_dict)".into()));
@@ -90,7 +95,10 @@ pub fn read_state_dict(bytes: &[u8]) -> Result<Vec<(String, TensorRef)>, PickleE
         .into_iter()
         .map(|(k, v)| match (k, v) {
             (Value::Str(name), Value::Tensor(t)) => Ok((name, t)),
-            (Value::Str(name), other) => Err(m.err(format!("entry '{name}' is not a tensor but {}", kind(&other)))),
+            (Value::Str(name), other) => Err(m.err(format!(
+                "entry '{name}' is not a tensor but {}",
+                kind(&other)
+            ))),
             (other, _) => Err(m.err(format!("a key is not a string but {}", kind(&other)))),
         })
         .collect()
@@ -122,11 +130,18 @@ struct Machine<'a> {
 
 impl Machine<'_> {
     fn err(&self, message: String) -> PickleError {
-        PickleError { offset: self.pos, message }
+        PickleError {
+            offset: self.pos,
+            message,
+        }
     }
 
     fn take(&mut self, n: usize) -> Result<&[u8], PickleError> {
-        let end = self.pos.checked_add(n).filter(|e| *e <= self.bytes.len()).ok_or_else(|| self.err(format!("truncated: wanted {n} more bytes")))?;
+        let end = self
+            .pos
+            .checked_add(n)
+            .filter(|e| *e <= self.bytes.len())
+            .ok_or_else(|| self.err(format!("truncated: wanted {n} more bytes")))?;
         let s = &self.bytes[self.pos..end];
         self.pos = end;
         Ok(s)
@@ -143,9 +158,14 @@ impl Machine<'_> {
 
     fn line(&mut self) -> Result<String, PickleError> {
         let start = self.pos;
-        let end = self.bytes[start..].iter().position(|b| *b == b'\n').map(|i| start + i).ok_or_else(|| self.err("unterminated line".into()))?;
+        let end = self.bytes[start..]
+            .iter()
+            .position(|b| *b == b'\n')
+            .map(|i| start + i)
+            .ok_or_else(|| self.err("unterminated line".into()))?;
         self.pos = end + 1;
-        String::from_utf8(self.bytes[start..end].to_vec()).map_err(|_| self.err("line is not UTF-8".into()))
+        String::from_utf8(self.bytes[start..end].to_vec())
+            .map_err(|_| self.err("line is not UTF-8".into()))
     }
 
     fn string(&mut self, n: usize) -> Result<String, PickleError> {
@@ -154,11 +174,17 @@ impl Machine<'_> {
     }
 
     fn pop(&mut self) -> Result<Value, PickleError> {
-        self.stack.pop().ok_or_else(|| self.err("stack underflow".into()))
+        self.stack
+            .pop()
+            .ok_or_else(|| self.err("stack underflow".into()))
     }
 
     fn pop_mark(&mut self) -> Result<Vec<Value>, PickleError> {
-        let at = self.stack.iter().rposition(|v| *v == Value::Mark).ok_or_else(|| self.err("no MARK on the stack".into()))?;
+        let at = self
+            .stack
+            .iter()
+            .rposition(|v| *v == Value::Mark)
+            .ok_or_else(|| self.err("no MARK on the stack".into()))?;
         let items = self.stack.split_off(at + 1);
         self.stack.pop();
         Ok(items)
@@ -166,14 +192,23 @@ impl Machine<'_> {
 
     fn top(&mut self) -> Result<&mut Value, PickleError> {
         let pos = self.pos;
-        self.stack.last_mut().ok_or(PickleError { offset: pos, message: "stack underflow".into() })
+        self.stack.last_mut().ok_or(PickleError {
+            offset: pos,
+            message: "stack underflow".into(),
+        })
     }
 
     fn global(&self, module: String, name: String) -> Result<Value, PickleError> {
-        if ALLOWED_GLOBALS.iter().any(|(m, n)| *m == module && *n == name) {
+        if ALLOWED_GLOBALS
+            .iter()
+            .any(|(m, n)| *m == module && *n == name)
+        {
             Ok(Value::Global(module, name))
         } else {
-            Err(self.err(format!("refusing global '{module}.{name}': a state_dict needs only {}", ALLOWED_GLOBALS.map(|(m, n)| format!("{m}.{n}")).join(", "))))
+            Err(self.err(format!(
+                "refusing global '{module}.{name}': a state_dict needs only {}",
+                ALLOWED_GLOBALS.map(|(m, n)| format!("{m}.{n}")).join(", ")
+            )))
         }
     }
 
@@ -229,7 +264,9 @@ impl Machine<'_> {
                     // `_metadata` (module versions): not needed, dropped.
                     self.pop()?;
                     if !matches!(self.top()?, Value::Dict(_) | Value::Tensor(_)) {
-                        return Err(self.err("BUILD on something other than a dict or tensor".into()));
+                        return Err(
+                            self.err("BUILD on something other than a dict or tensor".into())
+                        );
                     }
                 }
                 b'}' => self.stack.push(Value::Dict(Vec::new())),
@@ -344,20 +381,31 @@ impl Machine<'_> {
                 0x89 => self.stack.push(Value::Bool(false)),
                 other => {
                     self.pos -= 1;
-                    return Err(self.err(format!("unsupported pickle opcode 0x{other:02x} ('{}'): not part of a state_dict", char::from(other).escape_default())));
+                    return Err(self.err(format!(
+                        "unsupported pickle opcode 0x{other:02x} ('{}'): not part of a state_dict",
+                        char::from(other).escape_default()
+                    )));
                 }
             }
         }
     }
 
     fn memoize(&mut self, k: u32) -> Result<(), PickleError> {
-        let v = self.stack.last().cloned().ok_or_else(|| self.err("memoize on an empty stack".into()))?;
+        let v = self
+            .stack
+            .last()
+            .cloned()
+            .ok_or_else(|| self.err("memoize on an empty stack".into()))?;
         self.memo.insert(k, v);
         Ok(())
     }
 
     fn recall(&mut self, k: u32) -> Result<(), PickleError> {
-        let v = self.memo.get(&k).cloned().ok_or_else(|| self.err(format!("memo {k} was never stored")))?;
+        let v = self
+            .memo
+            .get(&k)
+            .cloned()
+            .ok_or_else(|| self.err(format!("memo {k} was never stored")))?;
         self.stack.push(v);
         Ok(())
     }
@@ -368,7 +416,10 @@ impl Machine<'_> {
         }
         let pos = self.pos;
         let Value::Dict(d) = self.top()? else {
-            return Err(PickleError { offset: pos, message: "SETITEM(S) on something other than a dict".into() });
+            return Err(PickleError {
+                offset: pos,
+                message: "SETITEM(S) on something other than a dict".into(),
+            });
         };
         let mut it = items.into_iter();
         while let (Some(k), Some(v)) = (it.next(), it.next()) {
@@ -380,7 +431,10 @@ impl Machine<'_> {
     fn list_extend(&mut self, items: Vec<Value>) -> Result<(), PickleError> {
         let pos = self.pos;
         let Value::List(l) = self.top()? else {
-            return Err(PickleError { offset: pos, message: "APPEND(S) on something other than a list".into() });
+            return Err(PickleError {
+                offset: pos,
+                message: "APPEND(S) on something other than a list".into(),
+            });
         };
         l.extend(items);
         Ok(())
@@ -391,18 +445,33 @@ impl Machine<'_> {
             return Err(self.err("persistent id is not a tuple".into()));
         };
         match items.as_slice() {
-            [Value::Str(tag), Value::Global(module, name), Value::Str(key), Value::Str(_location), Value::Int(_numel)] if tag == "storage" => {
+            [
+                Value::Str(tag),
+                Value::Global(module, name),
+                Value::Str(key),
+                Value::Str(_location),
+                Value::Int(_numel),
+            ] if tag == "storage" => {
                 let dtype = match (module.as_str(), name.as_str()) {
                     ("torch", "FloatStorage") => StorageDtype::F32,
                     ("torch", "BFloat16Storage") => StorageDtype::Bf16,
                     ("torch", "HalfStorage") => StorageDtype::F16,
                     ("torch", "DoubleStorage") => StorageDtype::F64,
                     ("torch", "LongStorage") => StorageDtype::I64,
-                    _ => return Err(self.err(format!("storage type '{module}.{name}' is not supported"))),
+                    _ => {
+                        return Err(
+                            self.err(format!("storage type '{module}.{name}' is not supported"))
+                        );
+                    }
                 };
-                Ok(Value::Storage { dtype, key: key.clone() })
+                Ok(Value::Storage {
+                    dtype,
+                    key: key.clone(),
+                })
             }
-            _ => Err(self.err("persistent id is not ('storage', type, key, location, numel)".into())),
+            _ => {
+                Err(self.err("persistent id is not ('storage', type, key, location, numel)".into()))
+            }
         }
     }
 
@@ -416,19 +485,37 @@ impl Machine<'_> {
         match (module.as_str(), name.as_str()) {
             ("collections", "OrderedDict") if args.is_empty() => Ok(Value::Dict(Vec::new())),
             ("torch._utils", "_rebuild_tensor_v2") => {
-                let [Value::Storage { dtype, key }, Value::Int(offset), Value::Tuple(size), Value::Tuple(stride), ..] = args.as_slice() else {
-                    return Err(self.err("_rebuild_tensor_v2 arguments are not (storage, offset, size, stride, …)".into()));
+                let [
+                    Value::Storage { dtype, key },
+                    Value::Int(offset),
+                    Value::Tuple(size),
+                    Value::Tuple(stride),
+                    ..,
+                ] = args.as_slice()
+                else {
+                    return Err(self.err(
+                        "_rebuild_tensor_v2 arguments are not (storage, offset, size, stride, …)"
+                            .into(),
+                    ));
                 };
                 let dims = |t: &[Value]| -> Result<Vec<usize>, PickleError> {
                     t.iter()
                         .map(|v| match v {
                             Value::Int(i) if *i >= 0 => Ok(*i as usize),
-                            _ => Err(self.err("a tensor size or stride is not a non-negative int".into())),
+                            _ => Err(self
+                                .err("a tensor size or stride is not a non-negative int".into())),
                         })
                         .collect()
                 };
-                let offset = usize::try_from(*offset).map_err(|_| self.err("negative storage offset".into()))?;
-                Ok(Value::Tensor(TensorRef { storage_key: key.clone(), dtype: *dtype, offset, size: dims(size)?, stride: dims(stride)? }))
+                let offset = usize::try_from(*offset)
+                    .map_err(|_| self.err("negative storage offset".into()))?;
+                Ok(Value::Tensor(TensorRef {
+                    storage_key: key.clone(),
+                    dtype: *dtype,
+                    offset,
+                    size: dims(size)?,
+                    stride: dims(stride)?,
+                }))
             }
             (m, n) => Err(self.err(format!("refusing to call '{m}.{n}' with these arguments"))),
         }

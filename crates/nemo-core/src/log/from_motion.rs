@@ -8,7 +8,13 @@ use crate::motion::Motion;
 use crate::skeleton::Skeleton;
 use crate::visibility::{Frustum, Scenario};
 
-pub fn log_from_motion(motion: &Motion, skeleton: &Skeleton, frustum: &Frustum, scenario: Scenario, source: &str) -> TrackingLog {
+pub fn log_from_motion(
+    motion: &Motion,
+    skeleton: &Skeleton,
+    frustum: &Frustum,
+    scenario: Scenario,
+    source: &str,
+) -> TrackingLog {
     let frames = motion
         .poses
         .iter()
@@ -23,5 +29,8 @@ pub fn log_from_motion(motion: &Motion, skeleton: &Skeleton, frustum: &Frustum, 
         Scenario::Mc => "mc",
         Scenario::Ht => "ht",
     };
-    TrackingLog { header: LogHeader::new(source, Some(f64::from(motion.fps)), Some(scenario)), frames }
+    TrackingLog {
+        header: LogHeader::new(source, Some(f64::from(motion.fps)), Some(scenario)),
+        frames,
+    }
 }

@@ -15,9 +15,9 @@ mod write;
 
 pub use format::{FORMAT_NAME, FORMAT_VERSION, GroundTruthRecord, LogHeader, PoseRecord};
 pub use from_motion::log_from_motion;
-pub use read::{LogError, read_log, parse_log};
+pub use read::{LogError, parse_log, read_log};
 pub use resample::resample;
-pub use write::{write_log, log_to_string};
+pub use write::{log_to_string, write_log};
 
 use crate::headset::HmdFrame;
 use crate::motion::Pose;
@@ -48,15 +48,27 @@ impl TrackingLog {
     /// Mean frame rate from the timestamps.
     pub fn mean_rate_hz(&self) -> f64 {
         let d = self.duration_s();
-        if d > 0.0 { (self.frames.len() - 1) as f64 / d } else { 0.0 }
+        if d > 0.0 {
+            (self.frames.len() - 1) as f64 / d
+        } else {
+            0.0
+        }
     }
 
     /// Fraction of frames with the left and right hand tracked.
     pub fn tracked_fraction(&self) -> [f64; 2] {
         let n = self.frames.len().max(1) as f64;
         [
-            self.frames.iter().filter(|f| f.hmd.left_hand.is_some()).count() as f64 / n,
-            self.frames.iter().filter(|f| f.hmd.right_hand.is_some()).count() as f64 / n,
+            self.frames
+                .iter()
+                .filter(|f| f.hmd.left_hand.is_some())
+                .count() as f64
+                / n,
+            self.frames
+                .iter()
+                .filter(|f| f.hmd.right_hand.is_some())
+                .count() as f64
+                / n,
         ]
     }
 

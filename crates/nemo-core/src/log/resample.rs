@@ -8,7 +8,10 @@ use crate::headset::{HmdFrame, Pose6};
 use crate::motion::interpolate;
 
 fn lerp_pose(a: &Pose6, b: &Pose6, t: f32) -> Pose6 {
-    Pose6 { rotation: a.rotation.slerp(b.rotation, t).normalize(), position_m: a.position_m.lerp(b.position_m, t) }
+    Pose6 {
+        rotation: a.rotation.slerp(b.rotation, t).normalize(),
+        position_m: a.position_m.lerp(b.position_m, t),
+    }
 }
 
 fn both(a: Option<Pose6>, b: Option<Pose6>, t: f32) -> Option<Pose6> {
@@ -20,7 +23,9 @@ fn both(a: Option<Pose6>, b: Option<Pose6>, t: f32) -> Option<Pose6> {
 
 /// The log at `rate_hz`, times `t0 + k / rate_hz` within the recorded span (t0: first frame).
 pub fn resample(log: &TrackingLog, rate_hz: f64) -> TrackingLog {
-    let Some(first) = log.frames.first() else { return log.clone() };
+    let Some(first) = log.frames.first() else {
+        return log.clone();
+    };
     let t0 = first.time_s;
     let count = (log.duration_s() * rate_hz + 1e-6).floor() as usize + 1;
     let mut frames = Vec::with_capacity(count);
@@ -45,7 +50,11 @@ pub fn resample(log: &TrackingLog, rate_hz: f64) -> TrackingLog {
             (Some(ga), Some(gb)) => Some(interpolate(ga, gb, w)),
             _ => None,
         };
-        frames.push(LogFrame { time_s: t, hmd, ground_truth });
+        frames.push(LogFrame {
+            time_s: t,
+            hmd,
+            ground_truth,
+        });
     }
     let mut header = log.header.clone();
     header.fps = Some(rate_hz);

@@ -57,7 +57,13 @@ impl<'m> SessionBatch<'m> {
             streams: vec![stream; streams],
             encoded: vec![[0.0; 90]; streams],
             observed: vec![[false; 2]; streams],
-            headings: vec![Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; streams],
+            headings: vec![
+                Pose6 {
+                    rotation: Quat::IDENTITY,
+                    position_m: Vec3::ZERO
+                };
+                streams
+            ],
             outputs: vec![NetworkOutput::default(); streams],
         }
     }
@@ -79,7 +85,10 @@ impl<'m> SessionBatch<'m> {
         let n = self.streams.len();
         if threads > 1 && n >= STREAMS_PER_THREAD_TO_SPLIT * threads {
             let chunk = n.div_ceil(threads);
-            self.parts = (0..n).step_by(chunk).map(|start| Engine::new(self.model, self.path, chunk.min(n - start))).collect();
+            self.parts = (0..n)
+                .step_by(chunk)
+                .map(|start| Engine::new(self.model, self.path, chunk.min(n - start)))
+                .collect();
             self.pool = thread_pool(threads)?;
         } else {
             let mut engine = Engine::new(self.model, self.path, n);
@@ -116,19 +125,42 @@ impl<'m> SessionBatch<'m> {
             self.headings[i] = heading;
         }
         let chunk = self.chunk();
-        run(&mut self.parts, self.pool.as_deref(), chunk, &self.encoded, &self.observed, &mut self.outputs);
+        run(
+            &mut self.parts,
+            self.pool.as_deref(),
+            chunk,
+            &self.encoded,
+            &self.observed,
+            &mut self.outputs,
+        );
         for (i, stream) in self.streams.iter().enumerate() {
-            self.poses[i] = body_pose_from_output(&self.outputs[i], &self.headings[i], &stream.skeleton, stream.scale);
+            self.poses[i] = body_pose_from_output(
+                &self.outputs[i],
+                &self.headings[i],
+                &stream.skeleton,
+                stream.scale,
+            );
         }
         Ok(&self.poses)
     }
 
     /// Already-encoded features of every stream → the network's outputs.
-    pub fn step_features(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]]) -> Result<&[NetworkOutput], BatchSizeError> {
+    pub fn step_features(
+        &mut self,
+        features: &[[f32; 90]],
+        observed: &[[bool; 2]],
+    ) -> Result<&[NetworkOutput], BatchSizeError> {
         self.check(features.len())?;
         self.check(observed.len())?;
         let chunk = self.chunk();
-        run(&mut self.parts, self.pool.as_deref(), chunk, features, observed, &mut self.outputs);
+        run(
+            &mut self.parts,
+            self.pool.as_deref(),
+            chunk,
+            features,
+            observed,
+            &mut self.outputs,
+        );
         Ok(&self.outputs)
     }
 
@@ -138,20 +170,42 @@ impl<'m> SessionBatch<'m> {
     }
 
     fn check(&self, given: usize) -> Result<(), BatchSizeError> {
-        if given == self.streams.len() { Ok(()) } else { Err(BatchSizeError { streams: self.streams.len(), given }) }
+        if given == self.streams.len() {
+            Ok(())
+        } else {
+            Err(BatchSizeError {
+                streams: self.streams.len(),
+                given,
+            })
+        }
     }
 }
 
 /// One frame of every stream: each part steps its `chunk` of the streams (side by side in
 /// `pool`, if any), then their outputs are gathered in stream order.
-fn run(parts: &mut [Engine], pool: Option<&rayon::ThreadPool>, chunk: usize, features: &[[f32; 90]], observed: &[[bool; 2]], outputs: &mut [NetworkOutput]) {
+fn run(
+    parts: &mut [Engine],
+    pool: Option<&rayon::ThreadPool>,
+    chunk: usize,
+    features: &[[f32; 90]],
+    observed: &[[bool; 2]],
+    outputs: &mut [NetworkOutput],
+) {
     match pool {
         Some(pool) => {
             use rayon::prelude::*;
-            pool.install(|| parts.par_iter_mut().zip(features.par_chunks(chunk).zip(observed.par_chunks(chunk))).for_each(|(p, (f, o))| p.run(f, o, None)));
+            pool.install(|| {
+                parts
+                    .par_iter_mut()
+                    .zip(features.par_chunks(chunk).zip(observed.par_chunks(chunk)))
+                    .for_each(|(p, (f, o))| p.run(f, o, None))
+            });
         }
         None => {
-            for (p, (f, o)) in parts.iter_mut().zip(features.chunks(chunk).zip(observed.chunks(chunk))) {
+            for (p, (f, o)) in parts
+                .iter_mut()
+                .zip(features.chunks(chunk).zip(observed.chunks(chunk)))
+            {
                 p.run(f, o, None);
             }
         }

@@ -42,7 +42,9 @@ impl Stream {
         self.height = height;
         self.estimate_frames = 0;
         self.set_scale(match height {
-            UserHeight::Given(h) if h.is_finite() && h > 0.5 && h < 2.6 => h / self.neutral.height_m(),
+            UserHeight::Given(h) if h.is_finite() && h > 0.5 && h < 2.6 => {
+                h / self.neutral.height_m()
+            }
             _ => 1.0,
         });
     }
@@ -64,7 +66,8 @@ impl Stream {
     /// the user) to pose the output in.
     pub(crate) fn encode(&mut self, frame: &HmdFrame) -> (EncodedFrame, Pose6) {
         if self.height == UserHeight::Estimate && self.estimate_frames < HEIGHT_ESTIMATE_FRAMES {
-            let eyes = self.neutral.rest_positions_m()[crate::skeleton::joint::HEAD].y + crate::headset::EYES_FROM_HEAD_JOINT_M.y;
+            let eyes = self.neutral.rest_positions_m()[crate::skeleton::joint::HEAD].y
+                + crate::headset::EYES_FROM_HEAD_JOINT_M.y;
             let height = frame.head.position_m.y / (eyes / self.neutral.height_m());
             let scale = (height / self.neutral.height_m()).clamp(0.6, 1.4);
             if self.estimate_frames == 0 || scale > self.scale {
@@ -75,19 +78,39 @@ impl Stream {
         // The signal onto the canonical body: positions scale about the stage origin (the
         // heading frame removes where on the floor the user stands; height is from the floor).
         let inv = 1.0 / self.scale;
-        let scaled = |p: Pose6| Pose6 { rotation: p.rotation, position_m: p.position_m * inv };
-        let canonical = HmdFrame { head: scaled(frame.head), left_hand: frame.left_hand.map(scaled), right_hand: frame.right_hand.map(scaled) };
+        let scaled = |p: Pose6| Pose6 {
+            rotation: p.rotation,
+            position_m: p.position_m * inv,
+        };
+        let canonical = HmdFrame {
+            head: scaled(frame.head),
+            left_hand: frame.left_hand.map(scaled),
+            right_hand: frame.right_hand.map(scaled),
+        };
         let encoded = self.encoder.encode(&canonical);
         // Back onto the user: positions scale with the body.
-        let heading = Pose6 { rotation: encoded.heading.rotation, position_m: encoded.heading.position_m * self.scale };
+        let heading = Pose6 {
+            rotation: encoded.heading.rotation,
+            position_m: encoded.heading.position_m * self.scale,
+        };
         (encoded, heading)
     }
 }
 
 /// A pool of `threads` threads to run frames in; none for one thread (frames then run on the
 /// caller's thread).
-pub(crate) fn thread_pool(threads: usize) -> Result<Option<Arc<rayon::ThreadPool>>, rayon::ThreadPoolBuildError> {
-    Ok(if threads > 1 { Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)) } else { None })
+pub(crate) fn thread_pool(
+    threads: usize,
+) -> Result<Option<Arc<rayon::ThreadPool>>, rayon::ThreadPoolBuildError> {
+    Ok(if threads > 1 {
+        Some(Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()?,
+        ))
+    } else {
+        None
+    })
 }
 
 /// The network side of one or many streams: weights, kernels, threads, state, buffers.
@@ -113,14 +136,29 @@ impl<'m> Engine<'m> {
         }
     }
 
-    pub(crate) fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+    pub(crate) fn set_threads(
+        &mut self,
+        threads: usize,
+    ) -> Result<(), rayon::ThreadPoolBuildError> {
         self.pool = thread_pool(threads)?;
         self.compute = Compute::new(self.compute.path, threads);
         Ok(())
     }
 
-    pub(crate) fn run(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]], trace: Option<&mut Trace>) {
-        let Self { model, compute, pool, state, scratch, outputs } = self;
+    pub(crate) fn run(
+        &mut self,
+        features: &[[f32; 90]],
+        observed: &[[bool; 2]],
+        trace: Option<&mut Trace>,
+    ) {
+        let Self {
+            model,
+            compute,
+            pool,
+            state,
+            scratch,
+            outputs,
+        } = self;
         let go = || model.step_batch(compute, features, observed, state, scratch, outputs, trace);
         match pool {
             Some(p) => p.install(go),
@@ -128,4 +166,3 @@ impl<'m> Engine<'m> {
         }
     }
 }
-

@@ -24,7 +24,11 @@ pub struct EncoderScratch {
 impl EncoderScratch {
     pub fn new(sequences: usize, tokens: usize, d: usize, ff: usize) -> Self {
         let rows = sequences * tokens;
-        Self { attention: AttentionScratch::new(sequences, tokens, d), branch: vec![0.0; rows * d], hidden: vec![0.0; rows * ff] }
+        Self {
+            attention: AttentionScratch::new(sequences, tokens, d),
+            branch: vec![0.0; rows * d],
+            hidden: vec![0.0; rows * ff],
+        }
     }
 }
 
@@ -40,11 +44,19 @@ impl EncoderLayer {
     }
 
     /// x [sequences, tokens, d], in place.
-    pub fn forward_in_place(&self, c: &Compute, x: &mut [f32], sequences: usize, tokens: usize, s: &mut EncoderScratch) {
+    pub fn forward_in_place(
+        &self,
+        c: &Compute,
+        x: &mut [f32],
+        sequences: usize,
+        tokens: usize,
+        s: &mut EncoderScratch,
+    ) {
         let rows = sequences * tokens;
         let (d, ff) = (self.linear2.outputs(), self.linear1.outputs());
         let (branch, hidden) = (&mut s.branch[..rows * d], &mut s.hidden[..rows * ff]);
-        self.self_attn.forward(c, x, sequences, tokens, branch, &mut s.attention);
+        self.self_attn
+            .forward(c, x, sequences, tokens, branch, &mut s.attention);
         add_in_place(x, branch);
         self.norm1.forward_in_place(c, x);
         self.linear1.forward_tokens(c, x, rows, hidden);
@@ -65,7 +77,10 @@ impl EncoderLayer {
     }
 
     pub fn weight_bytes(&self) -> usize {
-        self.self_attn.weight_bytes() + self.linear1.weight_bytes() + self.linear2.weight_bytes() + 4 * 4 * self.linear2.outputs()
+        self.self_attn.weight_bytes()
+            + self.linear1.weight_bytes()
+            + self.linear2.weight_bytes()
+            + 4 * 4 * self.linear2.outputs()
     }
 }
 

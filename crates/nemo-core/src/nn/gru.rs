@@ -26,7 +26,10 @@ pub struct GruScratch {
 
 impl GruScratch {
     pub fn new(hidden: usize, batch: usize) -> Self {
-        Self { gi: vec![0.0; batch * 3 * hidden], gh: vec![0.0; batch * 3 * hidden] }
+        Self {
+            gi: vec![0.0; batch * 3 * hidden],
+            gh: vec![0.0; batch * 3 * hidden],
+        }
     }
 }
 
@@ -39,7 +42,11 @@ impl GruCell {
             let bias = scope.get(b, &[3 * hidden]);
             Linear::from_parts(weight, bias)
         };
-        Self { ih: linear("weight_ih", "bias_ih", input), hh: linear("weight_hh", "bias_hh", hidden), hidden }
+        Self {
+            ih: linear("weight_ih", "bias_ih", input),
+            hh: linear("weight_hh", "bias_hh", hidden),
+            hidden,
+        }
     }
 
     pub fn hidden(&self) -> usize {
@@ -58,15 +65,24 @@ impl GruCell {
         if c.threads > 1 && rows >= PARALLEL_ROWS {
             // Elementwise: which thread does a row changes nothing.
             use rayon::prelude::*;
-            h.par_chunks_exact_mut(n).zip(gi.par_chunks_exact(3 * n).zip(gh.par_chunks_exact(3 * n))).with_min_len(PARALLEL_ROWS / 2).for_each(gates);
+            h.par_chunks_exact_mut(n)
+                .zip(gi.par_chunks_exact(3 * n).zip(gh.par_chunks_exact(3 * n)))
+                .with_min_len(PARALLEL_ROWS / 2)
+                .for_each(gates);
         } else {
-            h.chunks_exact_mut(n).zip(gi.chunks_exact(3 * n).zip(gh.chunks_exact(3 * n))).for_each(gates);
+            h.chunks_exact_mut(n)
+                .zip(gi.chunks_exact(3 * n).zip(gh.chunks_exact(3 * n)))
+                .for_each(gates);
         }
     }
 
     /// The same cell with bf16 weights.
     pub fn to_bf16(&self) -> Self {
-        Self { ih: self.ih.to_bf16(), hh: self.hh.to_bf16(), hidden: self.hidden }
+        Self {
+            ih: self.ih.to_bf16(),
+            hh: self.hh.to_bf16(),
+            hidden: self.hidden,
+        }
     }
 
     pub fn weight_bytes(&self) -> usize {

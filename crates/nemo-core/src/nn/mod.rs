@@ -9,8 +9,8 @@ mod layer_norm;
 mod linear;
 mod weights;
 
-pub use activation::{leaky_relu_in_place, relu_in_place, LEAKY_RELU_SLOPE};
-pub use attention::{MultiheadAttention, AttentionScratch};
+pub use activation::{LEAKY_RELU_SLOPE, leaky_relu_in_place, relu_in_place};
+pub use attention::{AttentionScratch, MultiheadAttention};
 pub use encoder_layer::{EncoderLayer, EncoderScratch};
 pub use gru::{GruCell, GruScratch};
 pub use layer_norm::LayerNorm;

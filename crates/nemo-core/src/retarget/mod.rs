@@ -21,16 +21,23 @@ use crate::fk::local_from_world_rotations;
 use crate::motion::{Motion, Pose};
 use crate::rotation::frame_from_pair;
 use crate::skeleton::{JOINT_COUNT, Skeleton, joint};
-pub use rig::{BANDAI_NAMCO, CMU, Rig, RestFrames, Target};
+pub use rig::{BANDAI_NAMCO, CMU, RestFrames, Rig, Target};
 use rig::{CANONICAL_AIM, canonical_reference_axis};
 
 /// Why a clip could not be retargeted.
 #[derive(Debug, thiserror::Error)]
 pub enum RetargetError {
-    #[error("{origin}: the hierarchy matches no known rig (joints: {joints}); known rigs: cmu, bandai-namco")]
+    #[error(
+        "{origin}: the hierarchy matches no known rig (joints: {joints}); known rigs: cmu, bandai-namco"
+    )]
     UnknownRig { origin: String, joints: String },
     #[error("{origin}: rig '{rig}': cannot calibrate joint '{joint}': {why}")]
-    Calibration { origin: String, rig: &'static str, joint: &'static str, why: String },
+    Calibration {
+        origin: String,
+        rig: &'static str,
+        joint: &'static str,
+        why: String,
+    },
     #[error("{origin}: the clip has no frames")]
     Empty { origin: String },
 }
@@ -55,8 +62,16 @@ pub struct Calibration {
 impl Calibration {
     pub fn new(bvh: &Bvh, skeleton: &Skeleton, origin: &str) -> Result<Self, RetargetError> {
         let names: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
-        let rig = rig::detect(&names).ok_or_else(|| RetargetError::UnknownRig { origin: origin.to_string(), joints: names.join(", ") })?;
-        let fail = |joint: usize, why: String| RetargetError::Calibration { origin: origin.to_string(), rig: rig.name, joint: crate::skeleton::JOINT_NAMES[joint], why };
+        let rig = rig::detect(&names).ok_or_else(|| RetargetError::UnknownRig {
+            origin: origin.to_string(),
+            joints: names.join(", "),
+        })?;
+        let fail = |joint: usize, why: String| RetargetError::Calibration {
+            origin: origin.to_string(),
+            rig: rig.name,
+            joint: crate::skeleton::JOINT_NAMES[joint],
+            why,
+        };
         let index = |name: &str| names.iter().position(|n| *n == name);
         let zero = bvh.world(None);
         let rest = skeleton.rest_positions_m();
@@ -68,10 +83,15 @@ impl Calibration {
             let s = index(name).ok_or_else(|| fail(j, format!("no joint '{name}'")))?;
             source_joint[j] = Some(s);
             let primary_source = match rig.aim[j] {
-                Target::Joint(n) => zero[index(n).ok_or_else(|| fail(j, format!("no joint '{n}'")))?].position - zero[s].position,
+                Target::Joint(n) => {
+                    zero[index(n).ok_or_else(|| fail(j, format!("no joint '{n}'")))?].position
+                        - zero[s].position
+                }
                 Target::EndSite(n) => {
                     let k = index(n).ok_or_else(|| fail(j, format!("no joint '{n}'")))?;
-                    let end = bvh.joints[k].end_site.ok_or_else(|| fail(j, format!("joint '{n}' has no End Site")))?;
+                    let end = bvh.joints[k]
+                        .end_site
+                        .ok_or_else(|| fail(j, format!("joint '{n}' has no End Site")))?;
                     zero[k].position + end - zero[s].position
                 }
                 Target::Incoming => bvh.joints[s].offset,
@@ -80,7 +100,11 @@ impl Calibration {
             // aligning that lean would pitch the gaze. Its frame is instead the rig's rest
             // frame with the head upright: world up in a world-aligned rig, the head bone
             // itself in Bandai Namco's.
-            let primary_source = if j == joint::HEAD && rig.rest == RestFrames::WorldAligned { Vec3::Y } else { primary_source };
+            let primary_source = if j == joint::HEAD && rig.rest == RestFrames::WorldAligned {
+                Vec3::Y
+            } else {
+                primary_source
+            };
             let primary_canonical = match CANONICAL_AIM[j] {
                 Some(c) => rest[c] - rest[j],
                 None if j == joint::HEAD => Vec3::Y,
@@ -94,23 +118,44 @@ impl Calibration {
             let frame_source = frame_from_pair(primary_source, reference_source)
                 .ok_or_else(|| fail(j, format!("bone direction {primary_source} is zero or parallel to the reference axis {reference_source}")))?;
             let frame_canonical = frame_from_pair(primary_canonical, reference_canonical)
-                .ok_or_else(|| fail(j, "canonical bone parallel to its reference axis".to_string()))?;
-            source_from_canonical[j] = Quat::from_mat3(&(frame_source * frame_canonical.transpose())).normalize();
+                .ok_or_else(|| {
+                    fail(
+                        j,
+                        "canonical bone parallel to its reference axis".to_string(),
+                    )
+                })?;
+            source_from_canonical[j] =
+                Quat::from_mat3(&(frame_source * frame_canonical.transpose())).normalize();
         }
 
         let leg = |hip: usize, knee: usize, ankle: usize| -> Result<f32, RetargetError> {
-            let p = |c: usize| source_joint[c].map(|s| zero[s].position).ok_or_else(|| fail(c, "leg joint unmapped".into()));
+            let p = |c: usize| {
+                source_joint[c]
+                    .map(|s| zero[s].position)
+                    .ok_or_else(|| fail(c, "leg joint unmapped".into()))
+            };
             Ok((p(knee)? - p(hip)?).length() + (p(ankle)? - p(knee)?).length())
         };
-        let source_leg = 0.5 * (leg(joint::LEFT_HIP, joint::LEFT_KNEE, joint::LEFT_ANKLE)? + leg(joint::RIGHT_HIP, joint::RIGHT_KNEE, joint::RIGHT_ANKLE)?);
+        let source_leg = 0.5
+            * (leg(joint::LEFT_HIP, joint::LEFT_KNEE, joint::LEFT_ANKLE)?
+                + leg(joint::RIGHT_HIP, joint::RIGHT_KNEE, joint::RIGHT_ANKLE)?);
         if source_leg <= 0.0 {
             return Err(fail(joint::LEFT_HIP, "legs of zero length".into()));
         }
-        let hips = match (source_joint[joint::LEFT_HIP], source_joint[joint::RIGHT_HIP]) {
+        let hips = match (
+            source_joint[joint::LEFT_HIP],
+            source_joint[joint::RIGHT_HIP],
+        ) {
             (Some(l), Some(r)) => (l, r),
             _ => return Err(fail(joint::LEFT_HIP, "hips unmapped".into())),
         };
-        Ok(Self { rig, source_joint, source_from_canonical, hips, scale: skeleton.leg_length_m() / source_leg })
+        Ok(Self {
+            rig,
+            source_joint,
+            source_from_canonical,
+            hips,
+            scale: skeleton.leg_length_m() / source_leg,
+        })
     }
 
     /// The canonical pose of one source frame.
@@ -126,9 +171,13 @@ impl Calibration {
         }
         let local_rotations = local_from_world_rotations(&canonical_world);
         let mid_hips_source = 0.5 * (world[self.hips.0].position + world[self.hips.1].position);
-        let rest_mid_hips = 0.5 * (skeleton.offsets_m[joint::LEFT_HIP] + skeleton.offsets_m[joint::RIGHT_HIP]);
+        let rest_mid_hips =
+            0.5 * (skeleton.offsets_m[joint::LEFT_HIP] + skeleton.offsets_m[joint::RIGHT_HIP]);
         let root_m = mid_hips_source * self.scale - canonical_world[joint::PELVIS] * rest_mid_hips;
-        Pose { local_rotations, root_m }
+        Pose {
+            local_rotations,
+            root_m,
+        }
     }
 
     /// World position [canonical m] of the source joint that drives canonical joint `j`,
@@ -158,7 +207,9 @@ impl Retargeted {
     /// World position [canonical m] the retargeted joint `j` should track, from the source's
     /// `world` at that frame: the source joint, scaled and floor-shifted like the root.
     pub fn source_position_m(&self, world: &[crate::bvh::BvhWorld], j: usize) -> Option<Vec3> {
-        self.calibration.source_position_m(world, j).map(|p| p + Vec3::Y * self.floor_shift_m)
+        self.calibration
+            .source_position_m(world, j)
+            .map(|p| p + Vec3::Y * self.floor_shift_m)
     }
 }
 
@@ -173,21 +224,50 @@ const FLOOR_PERCENTILE: f32 = 0.05;
 /// Sources disagree on where their floor is (one CMU walk has its hips 10 cm *below* zero).
 pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, origin: &str) -> Result<Retargeted, RetargetError> {
     let calibration = Calibration::new(bvh, skeleton, origin)?;
-    let skip = if calibration.rig.leading_reference_frame { (0..bvh.frame_count()).take_while(|&f| is_reference_frame(bvh, f)).count() } else { 0 };
+    let skip = if calibration.rig.leading_reference_frame {
+        (0..bvh.frame_count())
+            .take_while(|&f| is_reference_frame(bvh, f))
+            .count()
+    } else {
+        0
+    };
     if bvh.frame_count() <= skip {
-        return Err(RetargetError::Empty { origin: origin.to_string() });
+        return Err(RetargetError::Empty {
+            origin: origin.to_string(),
+        });
     }
-    let mut poses: Vec<Pose> = (skip..bvh.frame_count()).map(|f| calibration.pose(bvh, f, skeleton)).collect();
-    let mut lowest: Vec<f32> =
-        poses.iter().map(|p| p.world(skeleton).iter().map(|j| j.position_m.y).fold(f32::INFINITY, f32::min)).collect();
+    let mut poses: Vec<Pose> = (skip..bvh.frame_count())
+        .map(|f| calibration.pose(bvh, f, skeleton))
+        .collect();
+    let mut lowest: Vec<f32> = poses
+        .iter()
+        .map(|p| {
+            p.world(skeleton)
+                .iter()
+                .map(|j| j.position_m.y)
+                .fold(f32::INFINITY, f32::min)
+        })
+        .collect();
     lowest.sort_by(f32::total_cmp);
     let floor = lowest[((lowest.len() - 1) as f32 * FLOOR_PERCENTILE).round() as usize];
-    let rest_lowest = skeleton.rest_positions_m().iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    let rest_lowest = skeleton
+        .rest_positions_m()
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::INFINITY, f32::min);
     let floor_shift_m = rest_lowest - floor;
     for p in &mut poses {
         p.root_m.y += floor_shift_m;
     }
-    Ok(Retargeted { motion: Motion { fps: bvh.fps(), poses }, calibration, first_source_frame: skip, floor_shift_m })
+    Ok(Retargeted {
+        motion: Motion {
+            fps: bvh.fps(),
+            poses,
+        },
+        calibration,
+        first_source_frame: skip,
+        floor_shift_m,
+    })
 }
 
 /// Frame `frame` is a reference pose: the root's rotation channels are all exactly zero.
@@ -196,6 +276,13 @@ fn is_reference_frame(bvh: &Bvh, frame: usize) -> bool {
     root.channels
         .iter()
         .enumerate()
-        .filter(|(_, c)| matches!(c, crate::bvh::Channel::Xrotation | crate::bvh::Channel::Yrotation | crate::bvh::Channel::Zrotation))
+        .filter(|(_, c)| {
+            matches!(
+                c,
+                crate::bvh::Channel::Xrotation
+                    | crate::bvh::Channel::Yrotation
+                    | crate::bvh::Channel::Zrotation
+            )
+        })
         .all(|(k, _)| bvh.values[frame * bvh.channel_count + root.first_channel + k] == 0.0)
 }

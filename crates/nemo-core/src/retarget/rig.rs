@@ -76,7 +76,11 @@ pub const CANONICAL_AIM: [Option<usize>; JOINT_COUNT] = [
 /// front) for every bone but those that themselves point forward (ankles, feet), which
 /// use +Y (up).
 pub fn canonical_reference_axis(joint: usize) -> Vec3 {
-    if matches!(joint, 7 | 8 | 10 | 11) { Vec3::Y } else { Vec3::Z }
+    if matches!(joint, 7 | 8 | 10 | 11) {
+        Vec3::Y
+    } else {
+        Vec3::Z
+    }
 }
 
 use Target::{EndSite, Incoming, Joint};
@@ -195,34 +199,37 @@ pub const BANDAI_NAMCO: Rig = Rig {
 /// in the source joint's local frame. Measured by `tests::bandai_reference_axes_match_data`
 /// on a standing frame and snapped to signed axes.
 pub const BANDAI_REFERENCE_AXES: [[f32; 3]; JOINT_COUNT] = [
-    [0.0, 0.0, 1.0], // pelvis ← Hips: Z
-    [0.0, 0.0, 1.0], // left_hip ← UpperLeg_L: Z
+    [0.0, 0.0, 1.0],  // pelvis ← Hips: Z
+    [0.0, 0.0, 1.0],  // left_hip ← UpperLeg_L: Z
     [0.0, 0.0, -1.0], // right_hip ← UpperLeg_R: -Z
-    [0.0, 1.0, 0.0], // spine1 ← Spine: Y
-    [0.0, 0.0, 1.0], // left_knee ← LowerLeg_L: Z
+    [0.0, 1.0, 0.0],  // spine1 ← Spine: Y
+    [0.0, 0.0, 1.0],  // left_knee ← LowerLeg_L: Z
     [0.0, 0.0, -1.0], // right_knee ← LowerLeg_R: -Z
-    [0.0, 1.0, 0.0], // spine2 ← Chest: Y
-    [0.0, 0.0, 1.0], // left_ankle ← Foot_L: Z
+    [0.0, 1.0, 0.0],  // spine2 ← Chest: Y
+    [0.0, 0.0, 1.0],  // left_ankle ← Foot_L: Z
     [0.0, 0.0, -1.0], // right_ankle ← Foot_R: -Z
-    [0.0, 0.0, 1.0], // spine3 (unmapped): Z
-    [0.0, 0.0, 1.0], // left_foot ← Toes_L: Z
+    [0.0, 0.0, 1.0],  // spine3 (unmapped): Z
+    [0.0, 0.0, 1.0],  // left_foot ← Toes_L: Z
     [0.0, 0.0, -1.0], // right_foot ← Toes_R: -Z
-    [0.0, 1.0, 0.0], // neck ← Neck: Y
-    [0.0, 0.0, 1.0], // left_collar ← Shoulder_L: Z
+    [0.0, 1.0, 0.0],  // neck ← Neck: Y
+    [0.0, 0.0, 1.0],  // left_collar ← Shoulder_L: Z
     [0.0, 0.0, -1.0], // right_collar ← Shoulder_R: -Z
-    [0.0, 1.0, 0.0], // head ← Head: Y
-    [0.0, 0.0, 1.0], // left_shoulder ← UpperArm_L: Z
+    [0.0, 1.0, 0.0],  // head ← Head: Y
+    [0.0, 0.0, 1.0],  // left_shoulder ← UpperArm_L: Z
     [0.0, 0.0, -1.0], // right_shoulder ← UpperArm_R: -Z
-    [0.0, 0.0, 1.0], // left_elbow ← LowerArm_L: Z
+    [0.0, 0.0, 1.0],  // left_elbow ← LowerArm_L: Z
     [0.0, 0.0, -1.0], // right_elbow ← LowerArm_R: -Z
-    [0.0, 0.0, 1.0], // left_wrist ← Hand_L: Z
+    [0.0, 0.0, 1.0],  // left_wrist ← Hand_L: Z
     [0.0, 0.0, -1.0], // right_wrist ← Hand_R: -Z
 ];
 
 /// The rig whose joint names this file's hierarchy carries.
 pub fn detect(joint_names: &[&str]) -> Option<&'static Rig> {
     [&CMU, &BANDAI_NAMCO].into_iter().find(|rig| {
-        rig.joints.iter().flatten().all(|name| joint_names.contains(name))
+        rig.joints
+            .iter()
+            .flatten()
+            .all(|name| joint_names.contains(name))
             && rig.aim.iter().all(|t| match t {
                 Joint(n) | EndSite(n) => joint_names.contains(n),
                 Incoming => true,

@@ -16,9 +16,12 @@ use super::packed::PackedRef;
 /// Below this many multiply-adds a product stays on one thread: handing work to another
 /// core costs about a microsecond.
 const MIN_PARALLEL_FMA: usize = 48 * 1024;
-/// Thread boundaries fall on whole tiles (panels of 16 outputs, groups of tokens) where they can.
+/// Panel ranges are cut on whole tiles where they can. Token ranges are cut evenly: the
+/// tiles inside each range are sized evenly (`matmul.rs`), so no boundary needs aligning,
+/// and an aligned cut left 64 tokens split 24 / 40.
 const PANEL_ALIGN: usize = 4;
-const TOKEN_ALIGN: usize = 12;
+/// Tokens per thread from which threads split tokens rather than panels.
+const TOKENS_PER_THREAD: usize = 12;
 
 /// A kernel path and how many threads may share one product.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,18 +44,40 @@ impl Compute {
     /// `threads` threads (at least 1) on `path`; the caller runs the work inside a rayon pool
     /// of that many threads (`Session::set_threads` does).
     pub fn new(path: Path, threads: usize) -> Self {
-        Self { path, threads: threads.max(1) }
+        Self {
+            path,
+            threads: threads.max(1),
+        }
     }
 
     /// `Y[t, o] = W[o, :] · X[t, :] + bias[o]`: X [tokens, in], Y [tokens, out].
     pub fn linear(&self, m: &PackedRef, x: &[f32], tokens: usize, y: &mut [f32]) {
         let (inputs, outputs, panels) = (m.inputs, m.outputs, m.panels());
-        assert_eq!(x.len(), tokens * inputs, "linear: input is not [tokens, in]");
-        assert_eq!(y.len(), tokens * outputs, "linear: output is not [tokens, out]");
+        assert_eq!(
+            x.len(),
+            tokens * inputs,
+            "linear: input is not [tokens, in]"
+        );
+        assert_eq!(
+            y.len(),
+            tokens * outputs,
+            "linear: output is not [tokens, out]"
+        );
         let fma = tokens * outputs * inputs;
         if self.threads == 1 || fma < MIN_PARALLEL_FMA {
-            matmul_panels_on(self.path, m, x, tokens, 0..panels, &mut Out { y, token_stride: outputs, first_row: 0 });
-        } else if tokens >= TOKEN_ALIGN * self.threads {
+            matmul_panels_on(
+                self.path,
+                m,
+                x,
+                tokens,
+                0..panels,
+                &mut Out {
+                    y,
+                    token_stride: outputs,
+                    first_row: 0,
+                },
+            );
+        } else if tokens >= TOKENS_PER_THREAD * self.threads {
             split_tokens(self.path, self.threads, m, x, y);
         } else if tokens == 1 {
             split_panels(self.path, self.threads, m, x, 1, 0..panels, y);
@@ -86,13 +111,27 @@ fn cut(range: &Range<usize>, threads: usize, align: usize) -> Option<usize> {
 
 fn split_tokens(path: Path, threads: usize, m: &PackedRef, x: &[f32], y: &mut [f32]) {
     let tokens = x.len() / m.inputs;
-    match cut(&(0..tokens), threads, TOKEN_ALIGN) {
+    match cut(&(0..tokens), threads, 1) {
         Some(mid) if threads > 1 => {
             let (xa, xb) = x.split_at(mid * m.inputs);
             let (ya, yb) = y.split_at_mut(mid * m.outputs);
-            rayon::join(|| split_tokens(path, threads / 2, m, xa, ya), || split_tokens(path, threads - threads / 2, m, xb, yb));
+            rayon::join(
+                || split_tokens(path, threads / 2, m, xa, ya),
+                || split_tokens(path, threads - threads / 2, m, xb, yb),
+            );
         }
-        _ => matmul_panels_on(path, m, x, tokens, 0..m.panels(), &mut Out { y, token_stride: m.outputs, first_row: 0 }),
+        _ => matmul_panels_on(
+            path,
+            m,
+            x,
+            tokens,
+            0..m.panels(),
+            &mut Out {
+                y,
+                token_stride: m.outputs,
+                first_row: 0,
+            },
+        ),
     }
 }
 
@@ -109,24 +148,60 @@ fn outputs_of(m: &PackedRef, panels: &Range<usize>) -> Range<usize> {
 
 /// Panels `panels` into `part` [tokens, their outputs] (token-major within the part); the
 /// halves of a cut are consecutive blocks of `part`.
-fn split_panels(path: Path, threads: usize, m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, part: &mut [f32]) {
+fn split_panels(
+    path: Path,
+    threads: usize,
+    m: &PackedRef,
+    x: &[f32],
+    tokens: usize,
+    panels: Range<usize>,
+    part: &mut [f32],
+) {
     match cut_panels(&panels, threads) {
         Some(mid) if threads > 1 => {
             let (pa, pb) = part.split_at_mut(tokens * outputs_of(m, &(panels.start..mid)).len());
             rayon::join(
                 || split_panels(path, threads / 2, m, x, tokens, panels.start..mid, pa),
-                || split_panels(path, threads - threads / 2, m, x, tokens, mid..panels.end, pb),
+                || {
+                    split_panels(
+                        path,
+                        threads - threads / 2,
+                        m,
+                        x,
+                        tokens,
+                        mid..panels.end,
+                        pb,
+                    )
+                },
             );
         }
         _ => {
             let rows = outputs_of(m, &panels);
-            matmul_panels_on(path, m, x, tokens, panels, &mut Out { y: part, token_stride: rows.len(), first_row: rows.start });
+            matmul_panels_on(
+                path,
+                m,
+                x,
+                tokens,
+                panels,
+                &mut Out {
+                    y: part,
+                    token_stride: rows.len(),
+                    first_row: rows.start,
+                },
+            );
         }
     }
 }
 
 /// Copy `split_panels`' blocks into Y [tokens, outputs], cutting exactly as it did.
-fn scatter_panels(threads: usize, m: &PackedRef, tokens: usize, panels: Range<usize>, part: &[f32], y: &mut [f32]) {
+fn scatter_panels(
+    threads: usize,
+    m: &PackedRef,
+    tokens: usize,
+    panels: Range<usize>,
+    part: &[f32],
+    y: &mut [f32],
+) {
     match cut_panels(&panels, threads) {
         Some(mid) if threads > 1 => {
             let (pa, pb) = part.split_at(tokens * outputs_of(m, &(panels.start..mid)).len());
@@ -137,7 +212,8 @@ fn scatter_panels(threads: usize, m: &PackedRef, tokens: usize, panels: Range<us
             let rows = outputs_of(m, &panels);
             let width = rows.len();
             for t in 0..tokens {
-                y[t * m.outputs + rows.start..][..width].copy_from_slice(&part[t * width..][..width]);
+                y[t * m.outputs + rows.start..][..width]
+                    .copy_from_slice(&part[t * width..][..width]);
             }
         }
     }

@@ -14,17 +14,18 @@ use super::math::{sigmoid, tanh};
 /// `h' = (1 − z) ⊙ n + z ⊙ h` with `r = σ(gi_r + gh_r)`, `z = σ(gi_z + gh_z)`,
 /// `n = tanh(gi_n + r ⊙ gh_n)`: PyTorch's GRUCell, one row. `gi`, `gh` are [3·H] (r, z, n).
 #[inline(always)]
-fn update(h: &mut [f32], gi: &[f32], gh: &[f32]) {
+fn update<'a>(h: &mut [f32], gi: &'a [f32], gh: &'a [f32]) {
     let n = h.len();
-    let (gi_r, gi) = gi.split_at(n);
-    let (gi_z, gi_n) = gi.split_at(n);
-    let (gh_r, gh) = gh.split_at(n);
-    let (gh_z, gh_n) = gh.split_at(n);
-    for k in 0..n {
+    // Each gate exactly n long, so the loop below needs no bounds checks (which would keep it
+    // from vectorising).
+    let gate = |g: &'a [f32], i: usize| &g[i * n..(i + 1) * n];
+    let (gi_r, gi_z, gi_n) = (gate(gi, 0), gate(gi, 1), gate(gi, 2));
+    let (gh_r, gh_z, gh_n) = (gate(gh, 0), gate(gh, 1), gate(gh, 2));
+    for (k, h) in h.iter_mut().enumerate() {
         let r = sigmoid(gi_r[k] + gh_r[k]);
         let z = sigmoid(gi_z[k] + gh_z[k]);
         let cand = tanh(gi_n[k] + r * gh_n[k]);
-        h[k] = (1.0 - z) * cand + z * h[k];
+        *h = (1.0 - z) * cand + z * *h;
     }
 }
 
@@ -42,7 +43,10 @@ fn update_avx512(h: &mut [f32], gi: &[f32], gh: &[f32]) {
 
 /// One GRU row's update on `path`. Panics unless `gi.len() == gh.len() == 3 · h.len()`.
 pub fn gru_update_on(path: Path, h: &mut [f32], gi: &[f32], gh: &[f32]) {
-    assert!(gi.len() == 3 * h.len() && gh.len() == 3 * h.len(), "GRU update: gates are not [3 x hidden]");
+    assert!(
+        gi.len() == 3 * h.len() && gh.len() == 3 * h.len(),
+        "GRU update: gates are not [3 x hidden]"
+    );
     match path {
         // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
         #[cfg(target_arch = "x86_64")]
@@ -78,7 +82,12 @@ mod tests {
         for path in Path::available() {
             let mut got = h0.clone();
             gru_update_on(path, &mut got, &gi, &gh);
-            assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{path:?}");
+            assert!(
+                got.iter()
+                    .zip(&want)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{path:?}"
+            );
         }
     }
 }

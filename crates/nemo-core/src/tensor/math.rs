@@ -33,13 +33,30 @@ pub fn exp(x: f32) -> f32 {
     let xc = x.clamp(-104.0, 89.0);
     // Round to nearest (ties to even) by the 1.5·2^23 trick: exact for |t| < 2^22.
     let t = xc * LOG2_E;
-    let n = (t + ROUNDER) - ROUNDER;
+    let shifted = t + ROUNDER;
+    let n = shifted - ROUNDER;
     let r = (xc - n * LN2_HI) - n * LN2_LO;
     let p = exp_reduced(r);
+    // n as an integer, read off the bits: `shifted` lies in [2^23, 2^24) where one ulp is 1,
+    // so its bits count n up from ROUNDER's. (`n as i32` is the same number, but a saturating
+    // float → int cast does not vectorise on x86: LLVM ran it lane by lane, a third of the GRU
+    // update's time.)
+    let n = shifted.to_bits() as i32 - ROUNDER.to_bits() as i32;
     // 2^n in two steps so subnormal results (n < −126) stay exact.
-    let n = n as i32;
-    let a = if n < -126 { n + 64 } else if n > 127 { n - 1 } else { n };
-    let b = if n < -126 { -64 } else if n > 127 { 1 } else { 0 };
+    let a = if n < -126 {
+        n + 64
+    } else if n > 127 {
+        n - 1
+    } else {
+        n
+    };
+    let b = if n < -126 {
+        -64
+    } else if n > 127 {
+        1
+    } else {
+        0
+    };
     let v = p * f32::from_bits(((a + 127) as u32) << 23) * f32::from_bits(((b + 127) as u32) << 23);
     let v = if x > 88.72 { f32::INFINITY } else { v };
     let v = if x < -103.97 { 0.0 } else { v };
@@ -123,7 +140,13 @@ mod tests {
             let r = (x - n * LN2_HI) - n * LN2_LO;
             let p = exp_reduced(r);
             let n = n as i32;
-            let (a, b) = if n < -126 { (n + 64, -64) } else if n > 127 { (n - 1, 1) } else { (n, 0) };
+            let (a, b) = if n < -126 {
+                (n + 64, -64)
+            } else if n > 127 {
+                (n - 1, 1)
+            } else {
+                (n, 0)
+            };
             p * f32::from_bits(((a + 127) as u32) << 23) * f32::from_bits(((b + 127) as u32) << 23)
         }
 
@@ -152,7 +175,11 @@ mod tests {
         for bits in (0..=u32::MAX).step_by(61) {
             let x = f32::from_bits(bits);
             assert_eq!(exp(x).to_bits(), branchy::exp(x).to_bits(), "exp({x:e})");
-            assert_eq!(expm1(x).to_bits(), branchy::expm1(x).to_bits(), "expm1({x:e})");
+            assert_eq!(
+                expm1(x).to_bits(),
+                branchy::expm1(x).to_bits(),
+                "expm1({x:e})"
+            );
             assert_eq!(tanh(x).to_bits(), branchy::tanh(x).to_bits(), "tanh({x:e})");
         }
     }
@@ -167,7 +194,11 @@ mod tests {
         // Subnormal results: within one unit of the last place there (2^-149).
         for x in [-90.0f32, -100.0, -103.0] {
             let want = (f64::from(x)).exp() as f32;
-            assert!((exp(x) - want).abs() <= f32::from_bits(1), "exp({x}) = {} vs {want}", exp(x));
+            assert!(
+                (exp(x) - want).abs() <= f32::from_bits(1),
+                "exp({x}) = {} vs {want}",
+                exp(x)
+            );
         }
     }
 
@@ -175,7 +206,10 @@ mod tests {
     fn tanh_sigmoid_expm1_are_accurate() {
         assert!(max_rel(tanh, f64::tanh, -12.0, 12.0) < 8.0 * f64::from(f32::EPSILON));
         assert!(max_rel(expm1, f64::exp_m1, -5.0, 5.0) < 8.0 * f64::from(f32::EPSILON));
-        assert!(max_rel(sigmoid, |x| 1.0 / (1.0 + (-x).exp()), -30.0, 30.0) < 8.0 * f64::from(f32::EPSILON));
+        assert!(
+            max_rel(sigmoid, |x| 1.0 / (1.0 + (-x).exp()), -30.0, 30.0)
+                < 8.0 * f64::from(f32::EPSILON)
+        );
         assert_eq!(tanh(0.0), 0.0);
         assert_eq!(tanh(50.0), 1.0);
         assert_eq!(tanh(-50.0), -1.0);

@@ -22,27 +22,43 @@ use super::simd::{Lanes16, Scalar16, WeightElem};
 /// One tile: panels `p0..p0 + P`, tokens `t0..t0 + MT`, over all inputs.
 ///
 /// # Safety
-/// `w` holds those panels of `inputs` × 16 and `x` those tokens of `inputs`; the CPU has
-/// `V`'s features.
+/// `w` holds those panels of `inputs` (`W::INPUTS` per element) × 16 and `x` those tokens of
+/// `inputs`; the CPU has `V`'s features.
 #[inline(always)]
-unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(w: &[W], inputs: usize, x: &[f32], p0: usize, t0: usize) -> [[V; P]; MT] {
+unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(
+    w: &[W],
+    inputs: usize,
+    x: &[f32],
+    p0: usize,
+    t0: usize,
+) -> [[V; P]; MT] {
     // SAFETY: see the contract; every offset stays inside those panels and tokens.
     unsafe {
         let mut acc = [[V::zero(); P]; MT];
-        let wp = w.as_ptr().add(p0 * inputs * LANES);
+        let steps = inputs.div_ceil(W::INPUTS);
+        let wp = w.as_ptr().add(p0 * steps * LANES);
         let xp = x.as_ptr().add(t0 * inputs);
         // Index loops over const bounds: LLVM unrolls them and keeps the accumulators in
         // registers.
         #[allow(clippy::needless_range_loop)]
-        for k in 0..inputs {
-            let mut wv = [V::zero(); P];
+        for j in 0..steps {
+            let mut wv = [[V::zero(); P]; 2];
             for p in 0..P {
-                wv[p] = W::load(wp.add((p * inputs + k) * LANES));
+                let [a, b] = W::load(wp.add((p * steps + j) * LANES));
+                wv[0][p] = a;
+                wv[1][p] = b;
             }
-            for t in 0..MT {
-                let xb = V::splat(*xp.add(t * inputs + k));
-                for p in 0..P {
-                    acc[t][p] = V::fma(wv[p], xb, acc[t][p]);
+            // Inputs W::INPUTS·j, then the next (a bf16 pair): the chain stays in input order.
+            for h in 0..W::INPUTS {
+                let k = j * W::INPUTS + h;
+                if k == inputs {
+                    break;
+                }
+                for t in 0..MT {
+                    let xb = V::splat(*xp.add(t * inputs + k));
+                    for p in 0..P {
+                        acc[t][p] = V::fma(wv[h][p], xb, acc[t][p]);
+                    }
                 }
             }
         }
@@ -62,7 +78,13 @@ pub(crate) struct Out<'a> {
 /// # Safety
 /// The CPU has `V`'s features; `out` covers panels `p0..p0 + P` (asserted by the caller).
 #[inline(always)]
-unsafe fn finish<V: Lanes16, const P: usize, const MT: usize>(acc: &[[V; P]; MT], m: &PackedRef, p0: usize, t0: usize, out: &mut Out) {
+unsafe fn finish<V: Lanes16, const P: usize, const MT: usize>(
+    acc: &[[V; P]; MT],
+    m: &PackedRef,
+    p0: usize,
+    t0: usize,
+    out: &mut Out,
+) {
     // SAFETY: forwarded contract; full panels are written with one store inside `y`.
     unsafe {
         for (t, row) in acc.iter().enumerate() {
@@ -88,7 +110,14 @@ unsafe fn finish<V: Lanes16, const P: usize, const MT: usize>(acc: &[[V; P]; MT]
 /// # Safety
 /// As `tile`.
 #[inline(always)]
-unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(w: &[W], m: &PackedRef, x: &[f32], t0: usize, panels: &Range<usize>, out: &mut Out) {
+unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(
+    w: &[W],
+    m: &PackedRef,
+    x: &[f32],
+    t0: usize,
+    panels: &Range<usize>,
+    out: &mut Out,
+) {
     // SAFETY: forwarded contract.
     unsafe {
         let mut p = panels.start;
@@ -111,7 +140,13 @@ unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>
 /// # Safety
 /// The CPU has `V`'s features. (Shapes are asserted here.)
 #[inline(always)]
-pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, const PM: usize, const MT: usize>(
+pub(crate) unsafe fn matmul_panels<
+    V: Lanes16,
+    W: WeightElem,
+    const P1: usize,
+    const PM: usize,
+    const MT: usize,
+>(
     w: &[W],
     m: &PackedRef,
     x: &[f32],
@@ -120,20 +155,39 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
     out: &mut Out,
 ) {
     assert!((1..=12).contains(&MT));
-    assert!(panels.end <= m.panels() && w.len() >= m.panels() * m.inputs * LANES, "matmul: weight has fewer panels than asked for");
-    assert!(m.bias.len() >= m.panels() * LANES, "matmul: bias not padded to whole panels");
-    assert_eq!(x.len(), tokens * m.inputs, "matmul: input is not [tokens, in]");
+    assert!(
+        panels.end <= m.panels() && w.len() >= m.panels() * m.inputs.div_ceil(W::INPUTS) * LANES,
+        "matmul: weight has fewer panels than asked for"
+    );
+    assert!(
+        m.bias.len() >= m.panels() * LANES,
+        "matmul: bias not padded to whole panels"
+    );
+    assert_eq!(
+        x.len(),
+        tokens * m.inputs,
+        "matmul: input is not [tokens, in]"
+    );
     if tokens > 0 && !panels.is_empty() {
         let first = panels.start * LANES;
         let last = (panels.end * LANES).min(m.outputs);
-        assert!(first >= out.first_row, "matmul: output starts after the first row");
-        assert!(out.y.len() >= (tokens - 1) * out.token_stride + (last - out.first_row), "matmul: output too small");
+        assert!(
+            first >= out.first_row,
+            "matmul: output starts after the first row"
+        );
+        assert!(
+            out.y.len() >= (tokens - 1) * out.token_stride + (last - out.first_row),
+            "matmul: output too small"
+        );
     }
     // SAFETY: the asserts above cover every panel and token a tile touches.
     unsafe {
+        // As few tiles as MT allows, sized evenly (160 tokens: 8 × 12 + 6 × 11, not 13 × 12 + 4):
+        // a short last tile has too few independent chains to keep both FMA units busy.
+        let tiles = tokens.div_ceil(MT);
         let mut t = 0;
-        while t < tokens {
-            let n = (tokens - t).min(MT);
+        for i in 0..tiles {
+            let n = tokens * (i + 1) / tiles - t;
             match n {
                 1 => run_tokens::<V, W, P1, 1>(w, m, x, t, &panels, out),
                 2 => run_tokens::<V, W, PM, 2>(w, m, x, t, &panels, out),
@@ -153,7 +207,14 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
     }
 }
 
-pub(crate) fn matmul_scalar<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
+pub(crate) fn matmul_scalar<W: WeightElem>(
+    w: &[W],
+    m: &PackedRef,
+    x: &[f32],
+    tokens: usize,
+    panels: Range<usize>,
+    out: &mut Out,
+) {
     // SAFETY: the portable path needs no CPU feature.
     unsafe { matmul_panels::<Scalar16, W, 2, 1, 2>(w, m, x, tokens, panels, out) }
 }
@@ -172,7 +233,14 @@ mod x86 {
     /// # Safety
     /// The CPU has AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn matmul_avx2<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
+    pub(crate) unsafe fn matmul_avx2<W: WeightElem>(
+        w: &[W],
+        m: &PackedRef,
+        x: &[f32],
+        tokens: usize,
+        panels: Range<usize>,
+        out: &mut Out,
+    ) {
         // SAFETY: forwarded contract.
         unsafe { matmul_panels::<Avx2x2, W, 4, 1, 4>(w, m, x, tokens, panels, out) }
     }
@@ -185,7 +253,14 @@ mod x86 {
     /// # Safety
     /// The CPU has AVX-512 F, VL, BW and DQ.
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-    pub(crate) unsafe fn matmul_avx512<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
+    pub(crate) unsafe fn matmul_avx512<W: WeightElem>(
+        w: &[W],
+        m: &PackedRef,
+        x: &[f32],
+        tokens: usize,
+        panels: Range<usize>,
+        out: &mut Out,
+    ) {
         // SAFETY: forwarded contract.
         unsafe { matmul_panels::<Avx512, W, 8, 2, 12>(w, m, x, tokens, panels, out) }
     }
@@ -193,7 +268,14 @@ mod x86 {
 
 /// 32 q registers, four per 16-lane vector: 4 panels × 1 token, 1 × 6.
 #[cfg(target_arch = "aarch64")]
-pub(crate) fn matmul_neon<W: WeightElem>(w: &[W], m: &PackedRef, x: &[f32], tokens: usize, panels: Range<usize>, out: &mut Out) {
+pub(crate) fn matmul_neon<W: WeightElem>(
+    w: &[W],
+    m: &PackedRef,
+    x: &[f32],
+    tokens: usize,
+    panels: Range<usize>,
+    out: &mut Out,
+) {
     // SAFETY: NEON is part of every aarch64 target.
     unsafe { matmul_panels::<crate::tensor::simd::Neon4, W, 4, 1, 6>(w, m, x, tokens, panels, out) }
 }

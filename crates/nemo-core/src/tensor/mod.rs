@@ -9,9 +9,10 @@
 pub mod compute;
 pub mod elementwise;
 pub mod kernels;
-mod matmul;
 pub mod math;
+mod matmul;
 pub mod packed;
+pub mod rows;
 mod simd;
 
 /// A contiguous, row-major f32 tensor.
@@ -34,13 +35,20 @@ impl Tensor {
     pub fn new(shape: Vec<usize>, data: Vec<f32>) -> Result<Self, ShapeError> {
         let n: usize = shape.iter().product();
         if n != data.len() {
-            return Err(ShapeError { what: format!("{} values", data.len()), expected: shape, found: vec![data.len()] });
+            return Err(ShapeError {
+                what: format!("{} values", data.len()),
+                expected: shape,
+                found: vec![data.len()],
+            });
         }
         Ok(Self { shape, data })
     }
 
     pub fn zeros(shape: &[usize]) -> Self {
-        Self { shape: shape.to_vec(), data: vec![0.0; shape.iter().product()] }
+        Self {
+            shape: shape.to_vec(),
+            data: vec![0.0; shape.iter().product()],
+        }
     }
 
     pub fn shape(&self) -> &[usize] {
@@ -78,7 +86,11 @@ impl Tensor {
         if self.shape == expected {
             Ok(())
         } else {
-            Err(ShapeError { what: what.to_string(), expected: expected.to_vec(), found: self.shape.clone() })
+            Err(ShapeError {
+                what: what.to_string(),
+                expected: expected.to_vec(),
+                found: self.shape.clone(),
+            })
         }
     }
 }

@@ -3,14 +3,21 @@
 //! 16-lane load holds one input's weight for 16 outputs and a frame streams every panel front
 //! to back. Outputs past the last multiple of 16 are padded with zero weights (computed,
 //! never written).
+//!
+//! bf16 weights pair inputs up: one u32 per lane holds inputs 2j (low half) and 2j + 1 (high
+//! half), so one 64-byte load brings two inputs of a panel and widening each is one shift or
+//! one mask (`bf16 << 16` is the f32, and so is `pair & 0xFFFF_0000`) instead of a widening
+//! move and a shift per input: fewer instructions beside the FMAs, which is what kept the
+//! bf16 product above its memory floor. An odd last input pairs with a zero.
 
 use super::kernels::LANES;
 
 #[derive(Debug, Clone, PartialEq)]
 enum Data {
     F32(Vec<f32>),
-    /// Round-to-nearest-even upper halves of the f32 weights.
-    Bf16(Vec<u16>),
+    /// Round-to-nearest-even upper halves of the f32 weights, two inputs per u32
+    /// (`panel[p][j][l] = bf16(W[16p + l, 2j]) | bf16(W[16p + l, 2j + 1]) << 16`).
+    Bf16(Vec<u32>),
 }
 
 /// `W` [out, in] and `b` [out], packed.
@@ -35,7 +42,7 @@ pub struct PackedRef<'a> {
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum PackedData<'a> {
     F32(&'a [f32]),
-    Bf16(&'a [u16]),
+    Bf16(&'a [u32]),
 }
 
 impl PackedRef<'_> {
@@ -77,16 +84,38 @@ impl PackedMatrix {
         }
         let mut padded = vec![0.0f32; panels * LANES];
         padded[..outputs].copy_from_slice(bias);
-        Self { data: Data::F32(data), bias: padded, inputs, outputs }
+        Self {
+            data: Data::F32(data),
+            bias: padded,
+            inputs,
+            outputs,
+        }
     }
 
     /// The same matrix with its weights rounded to bf16 (the bias stays f32).
     pub fn to_bf16(&self) -> Self {
         let data = match &self.data {
-            Data::F32(d) => Data::Bf16(d.iter().map(|v| f32_to_bf16(*v)).collect()),
+            Data::F32(d) => {
+                let (inputs, pairs) = (self.inputs, self.inputs.div_ceil(2));
+                let panels = self.outputs.div_ceil(LANES);
+                let mut packed = vec![0u32; panels * pairs * LANES];
+                for p in 0..panels {
+                    let panel = &d[p * inputs * LANES..][..inputs * LANES];
+                    for k in 0..inputs {
+                        for l in 0..LANES {
+                            let half = u32::from(f32_to_bf16(panel[k * LANES + l]));
+                            packed[(p * pairs + k / 2) * LANES + l] |= half << (16 * (k % 2));
+                        }
+                    }
+                }
+                Data::Bf16(packed)
+            }
             Data::Bf16(d) => Data::Bf16(d.clone()),
         };
-        Self { data, ..self.clone() }
+        Self {
+            data,
+            ..self.clone()
+        }
     }
 
     pub fn inputs(&self) -> usize {
@@ -102,7 +131,12 @@ impl PackedMatrix {
             Data::F32(d) => PackedData::F32(d),
             Data::Bf16(d) => PackedData::Bf16(d),
         };
-        PackedRef { data, bias: &self.bias, inputs: self.inputs, outputs: self.outputs }
+        PackedRef {
+            data,
+            bias: &self.bias,
+            inputs: self.inputs,
+            outputs: self.outputs,
+        }
     }
 
     /// Bytes one product streams (weights as stored, f32 bias).
@@ -138,12 +172,33 @@ mod tests {
         let (outputs, inputs) = (19, 3);
         let w: Vec<f32> = (0..outputs * inputs).map(|i| i as f32).collect();
         let m = PackedMatrix::from_rows(&w, &vec![0.5; outputs], outputs, inputs);
-        let PackedData::F32(d) = m.view().data else { panic!("f32") };
+        let PackedData::F32(d) = m.view().data else {
+            panic!("f32")
+        };
         assert_eq!(d.len(), 2 * inputs * LANES);
         // Output 17 = panel 1, lane 1; input 2.
         assert_eq!(d[(inputs + 2) * LANES + 1], w[17 * inputs + 2]);
         // Padding outputs 19..32 are zero.
         assert_eq!(d[(inputs + 2) * LANES + 5], 0.0);
         assert_eq!(m.view().bias.len(), 32);
+    }
+
+    #[test]
+    fn bf16_packing_pairs_inputs_in_each_lane() {
+        let (outputs, inputs) = (19, 3);
+        let w: Vec<f32> = (0..outputs * inputs).map(|i| i as f32).collect();
+        let m = PackedMatrix::from_rows(&w, &vec![0.5; outputs], outputs, inputs).to_bf16();
+        let PackedData::Bf16(d) = m.view().data else {
+            panic!("bf16")
+        };
+        // Two pairs per panel (inputs 0–1, 2 and a zero).
+        assert_eq!(d.len(), 2 * 2 * LANES);
+        // Output 17 = panel 1, lane 1: inputs 0 and 1 share pair 0, input 2 is alone in pair 1.
+        let lane = |j: usize| d[(2 + j) * LANES + 1];
+        assert_eq!(bf16_to_f32(lane(0) as u16), w[17 * inputs]);
+        assert_eq!(bf16_to_f32((lane(0) >> 16) as u16), w[17 * inputs + 1]);
+        assert_eq!(bf16_to_f32(lane(1) as u16), w[17 * inputs + 2]);
+        assert_eq!(lane(1) >> 16, 0);
+        assert_eq!(m.weight_bytes(), 2 * outputs * inputs + 4 * outputs);
     }
 }

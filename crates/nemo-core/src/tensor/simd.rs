@@ -12,26 +12,34 @@
 use super::kernels::LANES;
 use super::packed::bf16_to_f32;
 
-/// A weight element: f32, or bf16 (the upper half of an f32) converted exactly on load.
+/// A weight element: an f32, or a pair of bf16 (two inputs' weights in one u32, see
+/// `packed.rs`) widened exactly on load.
 pub(crate) trait WeightElem: Copy + Send + Sync {
+    /// Inputs one element holds per lane.
+    const INPUTS: usize;
+    /// The 16 lanes at `p`, widened: input `INPUTS·j` in `[0]`, `INPUTS·j + 1` in `[1]`
+    /// (bf16 pairs only).
+    ///
     /// # Safety
     /// `p` points at 16 readable elements; the CPU has `V`'s features.
-    unsafe fn load<V: Lanes16>(p: *const Self) -> V;
+    unsafe fn load<V: Lanes16>(p: *const Self) -> [V; 2];
 }
 
 impl WeightElem for f32 {
+    const INPUTS: usize = 1;
     #[inline(always)]
-    unsafe fn load<V: Lanes16>(p: *const Self) -> V {
-        // SAFETY: forwarded contract.
-        unsafe { V::load(p) }
+    unsafe fn load<V: Lanes16>(p: *const Self) -> [V; 2] {
+        // SAFETY: forwarded contract. The second vector is never read (and optimised away).
+        unsafe { [V::load(p), V::zero()] }
     }
 }
 
-impl WeightElem for u16 {
+impl WeightElem for u32 {
+    const INPUTS: usize = 2;
     #[inline(always)]
-    unsafe fn load<V: Lanes16>(p: *const Self) -> V {
+    unsafe fn load<V: Lanes16>(p: *const Self) -> [V; 2] {
         // SAFETY: forwarded contract.
-        unsafe { V::load_bf16(p) }
+        unsafe { V::load_bf16_pairs(p) }
     }
 }
 
@@ -41,11 +49,14 @@ pub(crate) trait Lanes16: Copy {
     /// The CPU has this path's features; pointers cover 16 elements.
     unsafe fn zero() -> Self;
     unsafe fn load(p: *const f32) -> Self;
-    unsafe fn load_bf16(p: *const u16) -> Self;
+    /// 16 bf16 pairs → (low halves, high halves) as f32: `pair << 16` and `pair & 0xFFFF_0000`.
+    unsafe fn load_bf16_pairs(p: *const u32) -> [Self; 2];
     unsafe fn fma(a: Self, b: Self, acc: Self) -> Self;
     unsafe fn store(self, p: *mut f32);
     unsafe fn splat(v: f32) -> Self;
     unsafe fn add(a: Self, b: Self) -> Self;
+    unsafe fn sub(a: Self, b: Self) -> Self;
+    unsafe fn mul(a: Self, b: Self) -> Self;
 }
 
 /// The portable path: plain arrays, `f32::mul_add` (correctly rounded everywhere).
@@ -63,9 +74,13 @@ impl Lanes16 for Scalar16 {
         Scalar16(std::array::from_fn(|l| unsafe { *p.add(l) }))
     }
     #[inline(always)]
-    unsafe fn load_bf16(p: *const u16) -> Self {
+    unsafe fn load_bf16_pairs(p: *const u32) -> [Self; 2] {
         // SAFETY: the caller guarantees 16 readable elements at `p`.
-        Scalar16(std::array::from_fn(|l| bf16_to_f32(unsafe { *p.add(l) })))
+        let pairs: [u32; LANES] = std::array::from_fn(|l| unsafe { *p.add(l) });
+        [
+            Scalar16(pairs.map(|v| bf16_to_f32(v as u16))),
+            Scalar16(pairs.map(|v| f32::from_bits(v & 0xFFFF_0000))),
+        ]
     }
     #[inline(always)]
     unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
@@ -78,6 +93,14 @@ impl Lanes16 for Scalar16 {
     #[inline(always)]
     unsafe fn add(a: Self, b: Self) -> Self {
         Scalar16(std::array::from_fn(|l| a.0[l] + b.0[l]))
+    }
+    #[inline(always)]
+    unsafe fn sub(a: Self, b: Self) -> Self {
+        Scalar16(std::array::from_fn(|l| a.0[l] - b.0[l]))
+    }
+    #[inline(always)]
+    unsafe fn mul(a: Self, b: Self) -> Self {
+        Scalar16(std::array::from_fn(|l| a.0[l] * b.0[l]))
     }
     #[inline(always)]
     unsafe fn store(self, p: *mut f32) {
@@ -113,18 +136,28 @@ mod x86 {
             unsafe { Avx2x2(_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8))) }
         }
         #[inline(always)]
-        unsafe fn load_bf16(p: *const u16) -> Self {
-            // SAFETY: 16 readable u16 at `p`; AVX2 checked. bf16 → f32 is a 16-bit left shift.
+        unsafe fn load_bf16_pairs(p: *const u32) -> [Self; 2] {
+            // SAFETY: 16 readable u32 at `p`; AVX2 checked.
             unsafe {
-                let lo = _mm256_cvtepu16_epi32(_mm_loadu_si128(p.cast()));
-                let hi = _mm256_cvtepu16_epi32(_mm_loadu_si128(p.add(8).cast()));
-                Avx2x2(_mm256_castsi256_ps(_mm256_slli_epi32::<16>(lo)), _mm256_castsi256_ps(_mm256_slli_epi32::<16>(hi)))
+                let (a, b) = (
+                    _mm256_loadu_si256(p.cast()),
+                    _mm256_loadu_si256(p.add(8).cast()),
+                );
+                let high = _mm256_set1_epi32(0xFFFF_0000u32 as i32);
+                let low = |v| _mm256_castsi256_ps(_mm256_slli_epi32::<16>(v));
+                let high = |v| _mm256_castsi256_ps(_mm256_and_si256(v, high));
+                [Avx2x2(low(a), low(b)), Avx2x2(high(a), high(b))]
             }
         }
         #[inline(always)]
         unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
             // SAFETY: FMA checked by the caller.
-            unsafe { Avx2x2(_mm256_fmadd_ps(a.0, b.0, acc.0), _mm256_fmadd_ps(a.1, b.1, acc.1)) }
+            unsafe {
+                Avx2x2(
+                    _mm256_fmadd_ps(a.0, b.0, acc.0),
+                    _mm256_fmadd_ps(a.1, b.1, acc.1),
+                )
+            }
         }
         #[inline(always)]
         unsafe fn splat(v: f32) -> Self {
@@ -135,6 +168,16 @@ mod x86 {
         unsafe fn add(a: Self, b: Self) -> Self {
             // SAFETY: AVX checked by the caller.
             unsafe { Avx2x2(_mm256_add_ps(a.0, b.0), _mm256_add_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
+        unsafe fn sub(a: Self, b: Self) -> Self {
+            // SAFETY: AVX checked by the caller.
+            unsafe { Avx2x2(_mm256_sub_ps(a.0, b.0), _mm256_sub_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
+        unsafe fn mul(a: Self, b: Self) -> Self {
+            // SAFETY: AVX checked by the caller.
+            unsafe { Avx2x2(_mm256_mul_ps(a.0, b.0), _mm256_mul_ps(a.1, b.1)) }
         }
         #[inline(always)]
         unsafe fn store(self, p: *mut f32) {
@@ -162,9 +205,16 @@ mod x86 {
             unsafe { Avx512(_mm512_loadu_ps(p)) }
         }
         #[inline(always)]
-        unsafe fn load_bf16(p: *const u16) -> Self {
-            // SAFETY: 16 readable u16 at `p`. bf16 → f32 is a 16-bit left shift.
-            unsafe { Avx512(_mm512_castsi512_ps(_mm512_slli_epi32::<16>(_mm512_cvtepu16_epi32(_mm256_loadu_si256(p.cast()))))) }
+        unsafe fn load_bf16_pairs(p: *const u32) -> [Self; 2] {
+            // SAFETY: 16 readable u32 at `p`.
+            unsafe {
+                let v = _mm512_loadu_si512(p.cast());
+                let high = _mm512_and_si512(v, _mm512_set1_epi32(0xFFFF_0000u32 as i32));
+                [
+                    Avx512(_mm512_castsi512_ps(_mm512_slli_epi32::<16>(v))),
+                    Avx512(_mm512_castsi512_ps(high)),
+                ]
+            }
         }
         #[inline(always)]
         unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
@@ -185,6 +235,16 @@ mod x86 {
         unsafe fn add(a: Self, b: Self) -> Self {
             // SAFETY: AVX-512F checked.
             unsafe { Avx512(_mm512_add_ps(a.0, b.0)) }
+        }
+        #[inline(always)]
+        unsafe fn sub(a: Self, b: Self) -> Self {
+            // SAFETY: AVX-512F checked.
+            unsafe { Avx512(_mm512_sub_ps(a.0, b.0)) }
+        }
+        #[inline(always)]
+        unsafe fn mul(a: Self, b: Self) -> Self {
+            // SAFETY: AVX-512F checked.
+            unsafe { Avx512(_mm512_mul_ps(a.0, b.0)) }
         }
     }
 }
@@ -214,16 +274,15 @@ mod arm {
             unsafe { Neon4(std::array::from_fn(|k| vld1q_f32(p.add(4 * k)))) }
         }
         #[inline(always)]
-        unsafe fn load_bf16(p: *const u16) -> Self {
-            // SAFETY: 16 readable u16 at `p`. bf16 → f32 is a 16-bit left shift (widening).
+        unsafe fn load_bf16_pairs(p: *const u32) -> [Self; 2] {
+            // SAFETY: 16 readable u32 at `p`.
             unsafe {
-                let (a, b) = (vld1q_u16(p), vld1q_u16(p.add(8)));
-                Neon4([
-                    vreinterpretq_f32_u32(vshll_n_u16::<16>(vget_low_u16(a))),
-                    vreinterpretq_f32_u32(vshll_high_n_u16::<16>(a)),
-                    vreinterpretq_f32_u32(vshll_n_u16::<16>(vget_low_u16(b))),
-                    vreinterpretq_f32_u32(vshll_high_n_u16::<16>(b)),
-                ])
+                let v: [uint32x4_t; 4] = std::array::from_fn(|k| vld1q_u32(p.add(4 * k)));
+                let high = vdupq_n_u32(0xFFFF_0000);
+                [
+                    Neon4(v.map(|q| vreinterpretq_f32_u32(vshlq_n_u32::<16>(q)))),
+                    Neon4(v.map(|q| vreinterpretq_f32_u32(vandq_u32(q, high)))),
+                ]
             }
         }
         #[inline(always)]
@@ -240,6 +299,16 @@ mod arm {
         unsafe fn add(a: Self, b: Self) -> Self {
             // SAFETY: NEON.
             unsafe { Neon4(std::array::from_fn(|k| vaddq_f32(a.0[k], b.0[k]))) }
+        }
+        #[inline(always)]
+        unsafe fn sub(a: Self, b: Self) -> Self {
+            // SAFETY: NEON.
+            unsafe { Neon4(std::array::from_fn(|k| vsubq_f32(a.0[k], b.0[k]))) }
+        }
+        #[inline(always)]
+        unsafe fn mul(a: Self, b: Self) -> Self {
+            // SAFETY: NEON.
+            unsafe { Neon4(std::array::from_fn(|k| vmulq_f32(a.0[k], b.0[k]))) }
         }
         #[inline(always)]
         unsafe fn store(self, p: *mut f32) {
