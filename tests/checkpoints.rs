@@ -7,9 +7,7 @@ use nemo_core::checkpoint::load_weights;
 use nemo_core::model::HmdNemo;
 
 fn file(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("golden/checkpoints")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("golden/checkpoints").join(name)
 }
 
 fn tensors(name: &str) -> Vec<(String, Vec<usize>, Vec<f32>)> {
@@ -57,28 +55,19 @@ fn refused(name: &str) -> String {
 #[test]
 fn a_pickle_that_would_run_code_is_refused_without_running_it() {
     let e = refused("exploit.pt");
-    assert!(
-        e.contains("exploit.pt") && e.contains("refusing global 'posix.system'"),
-        "{e}"
-    );
+    assert!(e.contains("exploit.pt") && e.contains("refusing global 'posix.system'"), "{e}");
 }
 
 #[test]
 fn a_whole_pickled_module_is_refused() {
     let e = refused("whole_module.pt");
-    assert!(
-        e.contains("refusing global 'torch.nn.modules.linear.Linear'"),
-        "{e}"
-    );
+    assert!(e.contains("refusing global 'torch.nn.modules.linear.Linear'"), "{e}");
 }
 
 #[test]
 fn a_non_contiguous_tensor_is_refused() {
     let e = refused("transposed.pt");
-    assert!(
-        e.contains("'weight'") && e.contains("only contiguous tensors"),
-        "{e}"
-    );
+    assert!(e.contains("'weight'") && e.contains("only contiguous tensors"), "{e}");
 }
 
 #[test]
@@ -93,14 +82,9 @@ fn a_truncated_checkpoint_is_refused() {
 
 #[test]
 fn weights_of_another_model_list_every_missing_and_unexpected_tensor() {
-    let e = HmdNemo::load(&file("linear_state_dict.pt"))
-        .map(|_| ())
-        .expect_err("not HMD-NeMo");
+    let e = HmdNemo::load(&file("linear_state_dict.pt")).map(|_| ()).expect_err("not HMD-NeMo");
     let text = e.to_string();
-    assert!(
-        text.contains("missing (") && text.contains("gru.0.weight_ih [768, 128]"),
-        "{text}"
-    );
+    assert!(text.contains("missing (") && text.contains("gru.0.weight_ih [768, 128]"), "{text}");
     assert!(text.contains("unexpected (2): bias, weight"), "{text}");
 }
 
@@ -118,14 +102,9 @@ fn a_misshaped_tensor_is_named_with_both_shapes() {
                 .unwrap_or_else(|e| panic!("{e}"));
         }
     }
-    let out =
-        std::env::temp_dir().join(format!("nemo-misshaped-{}.safetensors", std::process::id()));
+    let out = std::env::temp_dir().join(format!("nemo-misshaped-{}.safetensors", std::process::id()));
     safetensors::serialize_to_file(views, None, &out).unwrap_or_else(|e| panic!("{e}"));
     let e = HmdNemo::load(&out).map(|_| ()).expect_err("mis-shaped");
-    assert!(
-        e.to_string()
-            .contains("mis-shaped (1): decoder.2.bias expected [135] found [256]"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("mis-shaped (1): decoder.2.bias expected [135] found [256]"), "{e}");
     let _ = std::fs::remove_file(out);
 }

@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 
 use nemo_core::model::{HmdNemo, NetworkOutput, Session, SessionBatch, Trace};
 use nemo_core::nn::{
-    AttentionScratch, EncoderLayer, EncoderScratch, GruCell, GruScratch, LayerNorm, Linear,
-    MultiheadAttention, WeightStore,
+    AttentionScratch, EncoderLayer, EncoderScratch, GruCell, GruScratch, LayerNorm, Linear, MultiheadAttention,
+    WeightStore,
 };
 use nemo_core::tensor::Tensor;
 use nemo_core::tensor::compute::Compute;
@@ -25,20 +25,10 @@ fn root() -> PathBuf {
 
 fn fixture(name: &str) -> (BTreeMap<String, Tensor>, BTreeMap<String, String>) {
     let path = root().join("tests/golden").join(name);
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| {
-        panic!(
-            "{}: {e}; regenerate with python -m nemo_torch.golden",
-            path.display()
-        )
-    });
-    let (_, meta) =
-        safetensors::SafeTensors::read_metadata(&bytes).unwrap_or_else(|e| panic!("{e}"));
-    let meta: BTreeMap<String, String> = meta
-        .metadata()
-        .clone()
-        .unwrap_or_default()
-        .into_iter()
-        .collect();
+    let bytes = std::fs::read(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}; regenerate with python -m nemo_torch.golden", path.display()));
+    let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    let meta: BTreeMap<String, String> = meta.metadata().clone().unwrap_or_default().into_iter().collect();
     assert_eq!(
         meta.get("format_version").map(String::as_str),
         Some(FORMAT_VERSION),
@@ -52,11 +42,9 @@ fn fixture(name: &str) -> (BTreeMap<String, Tensor>, BTreeMap<String, String>) {
         .map(|n| {
             let v = st.tensor(&n).unwrap_or_else(|e| panic!("{e}"));
             let data: Vec<f32> = match v.dtype() {
-                safetensors::Dtype::F32 => v
-                    .data()
-                    .chunks_exact(4)
-                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                    .collect(),
+                safetensors::Dtype::F32 => {
+                    v.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
+                }
                 safetensors::Dtype::U8 => v.data().iter().map(|b| f32::from(*b)).collect(),
                 other => panic!("{n}: dtype {other:?}"),
             };
@@ -69,18 +57,12 @@ fn fixture(name: &str) -> (BTreeMap<String, Tensor>, BTreeMap<String, String>) {
 
 fn max_abs(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
 }
 
 fn check(what: &str, got: &[f32], want: &[f32]) -> f32 {
     let d = max_abs(got, want);
-    assert!(
-        d <= TOLERANCE,
-        "{what}: max |Rust − PyTorch| = {d:e} > {TOLERANCE:e}"
-    );
+    assert!(d <= TOLERANCE, "{what}: max |Rust − PyTorch| = {d:e} > {TOLERANCE:e}");
     d
 }
 
@@ -89,9 +71,7 @@ fn sub_store(t: &BTreeMap<String, Tensor>, prefix: &str) -> WeightStore {
         .iter()
         .filter_map(|(k, v)| {
             k.strip_prefix(&format!("{prefix}."))
-                .filter(|k| {
-                    !k.starts_with("input") && !k.starts_with("output") && !k.starts_with("hidden")
-                })
+                .filter(|k| !k.starts_with("input") && !k.starts_with("output") && !k.starts_with("hidden"))
                 .map(|k| (k.to_string(), v.clone()))
         })
         .collect();
@@ -101,12 +81,7 @@ fn sub_store(t: &BTreeMap<String, Tensor>, prefix: &str) -> WeightStore {
 #[test]
 fn layers_match_pytorch() {
     let (t, _) = fixture("layers.safetensors");
-    let get = |n: &str| {
-        t.get(n)
-            .unwrap_or_else(|| panic!("fixture lacks {n}"))
-            .data()
-            .to_vec()
-    };
+    let get = |n: &str| t.get(n).unwrap_or_else(|| panic!("fixture lacks {n}")).data().to_vec();
     for path in KernelPath::available() {
         let c = Compute::serial(path);
         let store = sub_store(&t, "linear");
@@ -141,11 +116,7 @@ fn layers_match_pytorch() {
         for b in 0..2 {
             let mut y = vec![0.0; 5 * 64];
             mha.forward(&c, &x[b * 320..(b + 1) * 320], 1, 5, &mut y, &mut s);
-            d_mha = d_mha.max(check(
-                "nn.MultiheadAttention",
-                &y,
-                &want[b * 320..(b + 1) * 320],
-            ));
+            d_mha = d_mha.max(check("nn.MultiheadAttention", &y, &want[b * 320..(b + 1) * 320]));
         }
         let mut y = vec![0.0; 2 * 5 * 64];
         mha.forward(&c, &x, 2, 5, &mut y, &mut s);
@@ -160,11 +131,7 @@ fn layers_match_pytorch() {
         for b in 0..2 {
             let mut y = x[b * 320..(b + 1) * 320].to_vec();
             enc.forward_in_place(&c, &mut y, 1, 5, &mut s);
-            d_enc = d_enc.max(check(
-                "nn.TransformerEncoderLayer",
-                &y,
-                &want[b * 320..(b + 1) * 320],
-            ));
+            d_enc = d_enc.max(check("nn.TransformerEncoderLayer", &y, &want[b * 320..(b + 1) * 320]));
         }
         let mut y = x.clone();
         enc.forward_in_place(&c, &mut y, 2, 5, &mut s);
@@ -178,16 +145,8 @@ fn layers_match_pytorch() {
         let d_norm = check("nn.LayerNorm", &y, &get("layer_norm.output"));
 
         let x = get("act.input");
-        let d_tanh = check(
-            "tanh",
-            &x.iter().map(|v| math::tanh(*v)).collect::<Vec<_>>(),
-            &get("act.tanh"),
-        );
-        let d_sig = check(
-            "sigmoid",
-            &x.iter().map(|v| math::sigmoid(*v)).collect::<Vec<_>>(),
-            &get("act.sigmoid"),
-        );
+        let d_tanh = check("tanh", &x.iter().map(|v| math::tanh(*v)).collect::<Vec<_>>(), &get("act.tanh"));
+        let d_sig = check("sigmoid", &x.iter().map(|v| math::sigmoid(*v)).collect::<Vec<_>>(), &get("act.sigmoid"));
         println!(
             "{path:?}: max |Rust − PyTorch|: Linear {d_lin:e}, GRUCell {d_gru:e}, MHA {d_mha:e}, EncoderLayer {d_enc:e}, LayerNorm {d_norm:e}, tanh {d_tanh:e}, sigmoid {d_sig:e}"
         );
@@ -201,10 +160,7 @@ fn model() -> HmdNemo {
 fn frame_inputs(t: &BTreeMap<String, Tensor>, f: usize) -> ([f32; 90], [bool; 2]) {
     let feats = t["input.features"].data();
     let obs = t["input.observed"].data();
-    (
-        std::array::from_fn(|k| feats[f * 90 + k]),
-        [obs[2 * f] != 0.0, obs[2 * f + 1] != 0.0],
-    )
+    (std::array::from_fn(|k| feats[f * 90 + k]), [obs[2 * f] != 0.0, obs[2 * f + 1] != 0.0])
 }
 
 #[test]
@@ -222,9 +178,7 @@ fn every_intermediate_of_an_ht_stream_matches_pytorch() {
     for f in 0..frames {
         let (features, observed) = frame_inputs(&t, f);
         let mut trace = Trace::default();
-        let out = session
-            .step_features(&features, observed, Some(&mut trace))
-            .clone();
+        let out = session.step_features(&features, observed, Some(&mut trace)).clone();
         let row = |name: &str| -> Vec<f32> {
             let tensor = &t[&format!("output.{name}")];
             let per = tensor.len() / tensor.shape()[0];
@@ -236,23 +190,13 @@ fn every_intermediate_of_an_ht_stream_matches_pytorch() {
             *w = w.max(d);
         };
         if f == 0 {
-            cmp(
-                "initial_hidden",
-                &trace.initial_hidden,
-                t["output.initial_hidden"].data().to_vec(),
-            );
+            cmp("initial_hidden", &trace.initial_hidden, t["output.initial_hidden"].data().to_vec());
         }
         cmp("embedding", &trace.embedding, row("embedding"));
         cmp("gru_input", &trace.gru_input, row("gru_input"));
         cmp("hidden", &trace.hidden, row("hidden"));
-        for (l, name) in [
-            "encoder_layer0",
-            "encoder_layer1",
-            "encoder_layer2",
-            "encoder_layer3",
-        ]
-        .into_iter()
-        .enumerate()
+        for (l, name) in
+            ["encoder_layer0", "encoder_layer1", "encoder_layer2", "encoder_layer3"].into_iter().enumerate()
         {
             cmp(name, &trace.encoder_layers[l], row(name));
         }
@@ -270,11 +214,7 @@ fn append(out: &mut Vec<f32>, o: &NetworkOutput) {
     out.extend_from_slice(&o.forecast.concat());
 }
 
-fn run_session(
-    session: &mut Session,
-    t: &BTreeMap<String, Tensor>,
-    frames: std::ops::Range<usize>,
-) -> Vec<f32> {
+fn run_session(session: &mut Session, t: &BTreeMap<String, Tensor>, frames: std::ops::Range<usize>) -> Vec<f32> {
     let mut out = Vec::with_capacity(frames.len() * 153);
     for f in frames {
         let (features, observed) = frame_inputs(t, f);
@@ -283,12 +223,7 @@ fn run_session(
     out
 }
 
-fn run_long(
-    model: &HmdNemo,
-    path: KernelPath,
-    t: &BTreeMap<String, Tensor>,
-    frames: usize,
-) -> Vec<f32> {
+fn run_long(model: &HmdNemo, path: KernelPath, t: &BTreeMap<String, Tensor>, frames: usize) -> Vec<f32> {
     run_session(&mut Session::with_path(model, path), t, 0..frames)
 }
 
@@ -323,19 +258,12 @@ fn same_bits_every_time_on_every_kernel_path_and_from_either_checkpoint_format()
     for path in KernelPath::available() {
         for _ in 0..2 {
             let again = run_long(&model, path, &t, frames);
-            assert!(
-                same_bits(&again, &reference),
-                "{path:?} differs from the scalar path"
-            );
+            assert!(same_bits(&again, &reference), "{path:?} differs from the scalar path");
         }
     }
-    let from_safetensors =
-        HmdNemo::load(&root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
+    let from_safetensors = HmdNemo::load(&root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
     let other = run_long(&from_safetensors, KernelPath::detect(), &t, frames);
-    assert!(
-        same_bits(&other, &reference),
-        ".pt and .safetensors give other bits"
-    );
+    assert!(same_bits(&other, &reference), ".pt and .safetensors give other bits");
 }
 
 #[test]
@@ -343,16 +271,11 @@ fn threads_and_batching_never_change_a_bit() {
     let (t, _) = fixture("nemo_ht_long.safetensors");
     let model = model();
     let frames = 240;
-    for path in KernelPath::available()
-        .into_iter()
-        .filter(|p| *p != KernelPath::Scalar)
-    {
+    for path in KernelPath::available().into_iter().filter(|p| *p != KernelPath::Scalar) {
         let reference = run_long(&model, path, &t, frames);
         for threads in [2, 3] {
             let mut session = Session::with_path(&model, path);
-            session
-                .set_threads(threads)
-                .unwrap_or_else(|e| panic!("{e}"));
+            session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
             assert!(
                 same_bits(&run_session(&mut session, &t, 0..frames), &reference),
                 "{path:?}: {threads} threads differ from 1"
@@ -364,27 +287,17 @@ fn threads_and_batching_never_change_a_bit() {
         let streams = 9;
         let start = |k: usize| k * 89;
         let alone: Vec<Vec<f32>> = (0..streams)
-            .map(|k| {
-                run_session(
-                    &mut Session::with_path(&model, path),
-                    &t,
-                    start(k)..start(k) + frames,
-                )
-            })
+            .map(|k| run_session(&mut Session::with_path(&model, path), &t, start(k)..start(k) + frames))
             .collect();
         for threads in [1, 2, 3] {
             let mut batch = SessionBatch::with_path(&model, path, streams);
             batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
             let mut got = vec![Vec::new(); streams];
             for f in 0..frames {
-                let inputs: Vec<_> = (0..streams)
-                    .map(|k| frame_inputs(&t, start(k) + f))
-                    .collect();
+                let inputs: Vec<_> = (0..streams).map(|k| frame_inputs(&t, start(k) + f)).collect();
                 let features: Vec<[f32; 90]> = inputs.iter().map(|i| i.0).collect();
                 let observed: Vec<[bool; 2]> = inputs.iter().map(|i| i.1).collect();
-                let outs = batch
-                    .step_features(&features, &observed)
-                    .unwrap_or_else(|e| panic!("{e}"));
+                let outs = batch.step_features(&features, &observed).unwrap_or_else(|e| panic!("{e}"));
                 for (k, o) in outs.iter().enumerate() {
                     append(&mut got[k], o);
                 }
@@ -403,10 +316,7 @@ fn threads_and_batching_never_change_a_bit() {
 fn a_batch_refuses_the_wrong_number_of_frames() {
     let model = model();
     let mut batch = SessionBatch::new(&model, 3);
-    let err = batch
-        .step_features(&[[0.0; 90]; 2], &[[true; 2]; 2])
-        .map(|_| ())
-        .unwrap_err();
+    let err = batch.step_features(&[[0.0; 90]; 2], &[[true; 2]; 2]).map(|_| ()).unwrap_err();
     assert_eq!(err.to_string(), "a batch of 3 streams was given 2 frames");
 }
 
@@ -437,10 +347,7 @@ fn bf16_weights_stay_close_to_f32_over_1200_frames() {
     );
     // And bf16 is as deterministic as f32: same bits on every path.
     let scalar = run_long(&bf16, KernelPath::Scalar, &t, 120);
-    assert!(
-        same_bits(&scalar, &half[..scalar.len()]),
-        "bf16: the portable path differs"
-    );
+    assert!(same_bits(&scalar, &half[..scalar.len()]), "bf16: the portable path differs");
 }
 
 /// FNV-1a over the outputs' bits: a fingerprint of a stream's results.
@@ -448,9 +355,7 @@ fn fingerprint(values: &[f32]) -> u64 {
     values
         .iter()
         .flat_map(|v| v.to_bits().to_le_bytes())
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-        })
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// The same bits on every CPU: the fingerprint of 300 frames of the shipped weights, recorded
@@ -461,14 +366,10 @@ fn fingerprint(values: &[f32]) -> u64 {
 fn outputs_have_the_recorded_bits_on_every_cpu() {
     let (t, _) = fixture("nemo_ht_long.safetensors");
     let record = root().join("tests/golden/output_bits.json");
-    let weights = std::fs::read(root().join("weights/nemo.pt"))
-        .unwrap_or_else(|e| panic!("weights/nemo.pt: {e}"));
+    let weights = std::fs::read(root().join("weights/nemo.pt")).unwrap_or_else(|e| panic!("weights/nemo.pt: {e}"));
     let weights_fp = format!(
         "{:016x}",
-        weights
-            .iter()
-            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(*b))
-                .wrapping_mul(0x0100_0000_01b3))
+        weights.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3))
     );
     let model = model();
     let frames = 300;
@@ -478,27 +379,19 @@ fn outputs_have_the_recorded_bits_on_every_cpu() {
         .collect();
     if std::env::var("NEMO_BLESS").is_ok_and(|v| v == "1") {
         let json = serde_json::json!({"weights_fnv1a64": weights_fp, "frames": frames, "outputs_fnv1a64": got[0]});
-        std::fs::write(
-            &record,
-            serde_json::to_string_pretty(&json).unwrap_or_default() + "\n",
-        )
-        .unwrap_or_else(|e| panic!("{}: {e}", record.display()));
+        std::fs::write(&record, serde_json::to_string_pretty(&json).unwrap_or_default() + "\n")
+            .unwrap_or_else(|e| panic!("{}: {e}", record.display()));
     }
     let text = std::fs::read_to_string(&record)
         .unwrap_or_else(|e| panic!("{}: {e} (NEMO_BLESS=1 records it)", record.display()));
-    let want: serde_json::Value =
-        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", record.display()));
+    let want: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", record.display()));
     assert_eq!(
         want["weights_fnv1a64"].as_str(),
         Some(weights_fp.as_str()),
         "weights/nemo.pt changed since the bits were recorded: rerun with NEMO_BLESS=1"
     );
     for (path, fp) in KernelPath::available().into_iter().zip(&got) {
-        assert_eq!(
-            want["outputs_fnv1a64"].as_str(),
-            Some(fp.as_str()),
-            "{path:?} gives other bits than recorded"
-        );
+        assert_eq!(want["outputs_fnv1a64"].as_str(), Some(fp.as_str()), "{path:?} gives other bits than recorded");
     }
 }
 
@@ -517,12 +410,7 @@ fn resetting_one_stream_of_a_split_batch_restarts_that_stream_only() {
         let inputs: Vec<_> = (0..streams).map(|k| frame_inputs(&t, k * 50 + f)).collect();
         let features: Vec<[f32; 90]> = inputs.iter().map(|i| i.0).collect();
         let observed: Vec<[bool; 2]> = inputs.iter().map(|i| i.1).collect();
-        for (k, o) in batch
-            .step_features(&features, &observed)
-            .unwrap_or_else(|e| panic!("{e}"))
-            .iter()
-            .enumerate()
-        {
+        for (k, o) in batch.step_features(&features, &observed).unwrap_or_else(|e| panic!("{e}")).iter().enumerate() {
             got[k].extend_from_slice(&o.pose);
         }
     }

@@ -51,9 +51,7 @@ fn stepping_allocates_nothing_after_the_first_frames() {
         .unwrap_or_else(|e| panic!("{e}"));
     for threads in [1, 2] {
         let mut session = Session::new(&model);
-        session
-            .set_threads(threads)
-            .unwrap_or_else(|e| panic!("{e}"));
+        session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
         session.set_user_height(UserHeight::Estimate);
         // Warm-up: with a pool, each worker grows its own per-thread buffer the first time a
         // frame lands on it.
@@ -65,15 +63,8 @@ fn stepping_allocates_nothing_after_the_first_frames() {
             std::hint::black_box(session.step(&frame(f)));
         }
         let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
-        let bound = if threads == 1 {
-            0
-        } else {
-            300 / 63 + 1 + threads
-        };
-        assert!(
-            n <= bound,
-            "{threads} thread(s): {n} allocations over 300 steps of a Session (at most {bound})"
-        );
+        let bound = if threads == 1 { 0 } else { 300 / 63 + 1 + threads };
+        assert!(n <= bound, "{threads} thread(s): {n} allocations over 300 steps of a Session (at most {bound})");
 
         let mut batch = SessionBatch::new(&model, 16);
         batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
@@ -83,19 +74,10 @@ fn stepping_allocates_nothing_after_the_first_frames() {
         }
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         for _ in 0..50 {
-            std::hint::black_box(
-                batch
-                    .step(&frames)
-                    .map(|p| p[0].root_m)
-                    .unwrap_or_else(|e| panic!("{e}")),
-            );
+            std::hint::black_box(batch.step(&frames).map(|p| p[0].root_m).unwrap_or_else(|e| panic!("{e}")));
         }
         let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
-        let bound = if threads == 1 {
-            0
-        } else {
-            50 / 63 + 1 + threads
-        };
+        let bound = if threads == 1 { 0 } else { 50 / 63 + 1 + threads };
         assert!(
             n <= bound,
             "{threads} thread(s): {n} allocations over 50 steps of a 16-stream batch (at most {bound})"

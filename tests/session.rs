@@ -32,17 +32,11 @@ fn sessions_are_send_and_cheap() {
 
 /// A log as a user `factor` times the neutral body's size would have recorded it.
 fn scaled(log: &TrackingLog, factor: f32) -> TrackingLog {
-    let s = |p: Pose6| Pose6 {
-        rotation: p.rotation,
-        position_m: p.position_m * factor,
-    };
+    let s = |p: Pose6| Pose6 { rotation: p.rotation, position_m: p.position_m * factor };
     let mut out = log.clone();
     for f in &mut out.frames {
-        f.hmd = HmdFrame {
-            head: s(f.hmd.head),
-            left_hand: f.hmd.left_hand.map(s),
-            right_hand: f.hmd.right_hand.map(s),
-        };
+        f.hmd =
+            HmdFrame { head: s(f.hmd.head), left_hand: f.hmd.left_hand.map(s), right_hand: f.hmd.right_hand.map(s) };
     }
     out
 }
@@ -52,10 +46,7 @@ fn reach_error_m(log: &TrackingLog, bodies: &[BodyPose]) -> f32 {
     let mut sum = 0.0;
     let mut n = 0;
     for (f, b) in log.frames.iter().zip(bodies) {
-        for (hand, j) in [
-            (f.hmd.left_hand, joint::LEFT_WRIST),
-            (f.hmd.right_hand, joint::RIGHT_WRIST),
-        ] {
+        for (hand, j) in [(f.hmd.left_hand, joint::LEFT_WRIST), (f.hmd.right_hand, joint::RIGHT_WRIST)] {
             if let Some(h) = hand {
                 sum += (b.joints_m[j] - h.position_m).length();
                 n += 1;
@@ -83,18 +74,9 @@ fn short_and_tall_users_get_a_body_that_reaches_their_hands() {
             ignored * 100.0,
             neutral * 100.0
         );
-        assert!(
-            given <= neutral * factor.max(1.0) + 0.01,
-            "{height} m: {given} vs neutral {neutral}"
-        );
-        assert!(
-            estimated <= neutral * factor.max(1.0) + 0.02,
-            "{height} m: estimated {estimated}"
-        );
-        assert!(
-            given < ignored,
-            "{height} m: scaling must help ({given} vs {ignored})"
-        );
+        assert!(given <= neutral * factor.max(1.0) + 0.01, "{height} m: {given} vs neutral {neutral}");
+        assert!(estimated <= neutral * factor.max(1.0) + 0.02, "{height} m: estimated {estimated}");
+        assert!(given < ignored, "{height} m: scaling must help ({given} vs {ignored})");
     }
 }
 
@@ -103,19 +85,9 @@ fn reset_starts_the_stream_again() {
     let m = model();
     let log = demo("walk-ht.nemolog");
     let mut s = Session::new(&m);
-    let first: Vec<BodyPose> = log
-        .frames
-        .iter()
-        .take(30)
-        .map(|f| *s.step(&f.hmd))
-        .collect();
+    let first: Vec<BodyPose> = log.frames.iter().take(30).map(|f| *s.step(&f.hmd)).collect();
     s.reset();
-    let again: Vec<BodyPose> = log
-        .frames
-        .iter()
-        .take(30)
-        .map(|f| *s.step(&f.hmd))
-        .collect();
+    let again: Vec<BodyPose> = log.frames.iter().take(30).map(|f| *s.step(&f.hmd)).collect();
     assert_eq!(first, again);
     let root: Vec<Vec3> = first.iter().map(|b| b.root_m).collect();
     assert!(root.iter().all(|r| r.is_finite()));

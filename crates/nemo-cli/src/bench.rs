@@ -40,17 +40,12 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Deterministic HT-like inputs, hands hidden a third / a fifth of the time.
 fn inputs(f: usize, k: usize) -> ([f32; 90], [bool; 2]) {
     let g = f + 7 * k;
-    (
-        std::array::from_fn(|i| ((i * 7 + (g % 64) * 13) % 17) as f32 / 17.0 - 0.5),
-        [g % 3 != 0, g % 5 != 0],
-    )
+    (std::array::from_fn(|i| ((i * 7 + (g % 64) * 13) % 17) as f32 / 17.0 - 0.5), [g % 3 != 0, g % 5 != 0])
 }
 
 /// Median time to sum a buffer of `bytes` once, split over `threads` threads.
 fn floor_us(bytes: usize, threads: usize) -> Result<f64> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let buffer = vec![1.0f32; bytes / 4];
     let per = buffer.len().div_ceil(threads);
     let sum = |part: &[f32]| {
@@ -69,13 +64,7 @@ fn floor_us(bytes: usize, threads: usize) -> Result<f64> {
         if threads == 1 {
             sum(&buffer);
         } else {
-            pool.install(|| {
-                rayon::scope(|s| {
-                    buffer
-                        .chunks(per)
-                        .for_each(|part| s.spawn(move |_| sum(part)))
-                })
-            });
+            pool.install(|| rayon::scope(|s| buffer.chunks(per).for_each(|part| s.spawn(move |_| sum(part)))));
         }
         reads.push(t.elapsed().as_secs_f64() * 1e6);
     }
@@ -84,10 +73,7 @@ fn floor_us(bytes: usize, threads: usize) -> Result<f64> {
 
 pub fn run(args: &Args) -> Result<()> {
     if args.fit != "none" {
-        bail!(
-            "--fit {}: the refinement (nemo-fit) is not built yet; use --fit none",
-            args.fit
-        );
+        bail!("--fit {}: the refinement (nemo-fit) is not built yet; use --fit none", args.fit);
     }
     if args.threads == 0 || args.batch == 0 {
         bail!("--threads and --batch must be at least 1");
@@ -109,8 +95,7 @@ pub fn run(args: &Args) -> Result<()> {
     } else {
         let mut batch = SessionBatch::new(&model, args.batch);
         batch.set_threads(args.threads)?;
-        let (mut features, mut observed) =
-            (vec![[0.0; 90]; args.batch], vec![[false; 2]; args.batch]);
+        let (mut features, mut observed) = (vec![[0.0; 90]; args.batch], vec![[false; 2]; args.batch]);
         for f in 0..200 + args.frames {
             for k in 0..args.batch {
                 (features[k], observed[k]) = inputs(f, k);
@@ -135,10 +120,7 @@ pub fn run(args: &Args) -> Result<()> {
     if args.batch > 1 {
         println!("throughput: {per_s:.0} avatar-frames/s");
     }
-    println!(
-        "floor (read {:.1} MB once on {threads} thread(s)): median {floor:.1} µs",
-        bytes as f64 / 1e6
-    );
+    println!("floor (read {:.1} MB once on {threads} thread(s)): median {floor:.1} µs", bytes as f64 / 1e6);
     println!("step / floor = {:.2}", step_us / floor);
     if let Some(path) = &args.json {
         let json = serde_json::json!({

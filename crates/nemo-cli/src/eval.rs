@@ -53,10 +53,8 @@ pub fn predict(
             Scenario::Ht => (&clip.features_ht[f], clip.visible_ht[f]),
         };
         let out = session.step_features(features, observed, None);
-        let heading = Pose6 {
-            rotation: Quat::from_rotation_y(clip.heading_yaw_rad[f]),
-            position_m: clip.heading_origin_m[f],
-        };
+        let heading =
+            Pose6 { rotation: Quat::from_rotation_y(clip.heading_yaw_rad[f]), position_m: clip.heading_origin_m[f] };
         let body = body_pose_from_output(out, &heading, skeleton, 1.0);
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
@@ -65,10 +63,7 @@ pub fn predict(
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads)
-        .build_global()
-        .ok();
+    rayon::ThreadPoolBuilder::new().num_threads(args.threads).build_global().ok();
     let loaded = HmdNemo::load(&args.weights)?;
     let model = if args.bf16 { loaded.to_bf16() } else { loaded };
     let skeleton = Skeleton::neutral();
@@ -83,20 +78,9 @@ pub fn run(args: &Args) -> Result<()> {
         .map(|path| {
             let clip = prepare_clip(path, "clip", &skeleton, &Frustum::default())?;
             let (rot, joints) = predict(&model, &clip, args.scenario, &skeleton);
-            let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip
-                .motion
-                .poses
-                .iter()
-                .map(|p| p.local_rotations)
-                .collect();
+            let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip.motion.poses.iter().map(|p| p.local_rotations).collect();
             Ok((
-                sequence_metrics(
-                    &rot,
-                    &gt_rot,
-                    &joints,
-                    &clip.joints_world_m,
-                    f64::from(clip.motion.fps),
-                ),
+                sequence_metrics(&rot, &gt_rot, &joints, &clip.joints_world_m, f64::from(clip.motion.fps)),
                 clip.motion.len(),
             ))
         })

@@ -39,68 +39,31 @@ pub enum LogCommand {
 
 pub fn run(command: &LogCommand) -> Result<()> {
     match command {
-        LogCommand::FromBvh {
-            clips,
-            scenario,
-            out,
-            start_s,
-            duration_s,
-        } => from_bvh(clips, *scenario, out, *start_s, *duration_s),
+        LogCommand::FromBvh { clips, scenario, out, start_s, duration_s } => {
+            from_bvh(clips, *scenario, out, *start_s, *duration_s)
+        }
         LogCommand::Info { file } => info(file),
     }
 }
 
-fn from_bvh(
-    clips: &[PathBuf],
-    scenario: Scenario,
-    out: &Path,
-    start_s: f32,
-    duration_s: Option<f32>,
-) -> Result<()> {
+fn from_bvh(clips: &[PathBuf], scenario: Scenario, out: &Path, start_s: f32, duration_s: Option<f32>) -> Result<()> {
     let skeleton = Skeleton::neutral();
     let parts = clips
         .iter()
         .map(|clip| {
-            Ok(
-                retarget(&read_bvh(clip)?, &skeleton, &clip.display().to_string())?
-                    .motion
-                    .resampled(CANONICAL_FPS),
-            )
+            Ok(retarget(&read_bvh(clip)?, &skeleton, &clip.display().to_string())?.motion.resampled(CANONICAL_FPS))
         })
         .collect::<Result<Vec<_>>>()?;
     let motion = chained(&parts);
     let clip = &clips[0];
     let first = (start_s * CANONICAL_FPS).round() as usize;
     let count = duration_s.map_or(usize::MAX, |d| (d * CANONICAL_FPS).round() as usize + 1);
-    let poses: Vec<_> = motion
-        .poses
-        .iter()
-        .skip(first)
-        .take(count)
-        .copied()
-        .collect();
+    let poses: Vec<_> = motion.poses.iter().skip(first).take(count).copied().collect();
     if poses.is_empty() {
-        bail!(
-            "{}: --start-s {start_s} is past the clip's end ({:.2} s)",
-            clip.display(),
-            motion.duration_s()
-        );
+        bail!("{}: --start-s {start_s} is past the clip's end ({:.2} s)", clip.display(), motion.duration_s());
     }
-    let source = clips
-        .iter()
-        .map(|c| c.display().to_string())
-        .collect::<Vec<_>>()
-        .join(" + ");
-    let log = log_from_motion(
-        &Motion {
-            fps: CANONICAL_FPS,
-            poses,
-        },
-        &skeleton,
-        &Frustum::default(),
-        scenario,
-        &source,
-    );
+    let source = clips.iter().map(|c| c.display().to_string()).collect::<Vec<_>>().join(" + ");
+    let log = log_from_motion(&Motion { fps: CANONICAL_FPS, poses }, &skeleton, &Frustum::default(), scenario, &source);
     write_log(&log, out).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
     println!("wrote {}: {}", out.display(), summary(&log));
     Ok(())
@@ -132,20 +95,10 @@ fn info(file: &Path) -> Result<()> {
     println!(
         "  rate: {:.3} Hz (mean of the timestamps){}",
         log.mean_rate_hz(),
-        log.header
-            .fps
-            .map(|f| format!(", nominal {f} Hz"))
-            .unwrap_or_default()
+        log.header.fps.map(|f| format!(", nominal {f} Hz")).unwrap_or_default()
     );
     println!("  left hand tracked: {:.1} % of frames", 100.0 * l);
     println!("  right hand tracked: {:.1} % of frames", 100.0 * r);
-    println!(
-        "  ground truth: {}",
-        if log.has_ground_truth() {
-            "yes (NeMo-22)"
-        } else {
-            "no"
-        }
-    );
+    println!("  ground truth: {}", if log.has_ground_truth() { "yes (NeMo-22)" } else { "no" });
     Ok(())
 }

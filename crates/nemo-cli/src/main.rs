@@ -13,11 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(
-    name = "nemo",
-    version,
-    about = "HMD-NeMo: full-body avatar motion from a headset's head and hand poses"
-)]
+#[command(name = "nemo", version, about = "HMD-NeMo: full-body avatar motion from a headset's head and hand poses")]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -37,27 +37,18 @@ pub fn run(clip: &Path, frame: usize, out: &Path) -> Result<()> {
     let lift = Vec3::Y * retargeted.floor_shift_m;
     // A root the rig does not map (Bandai Namco's joint_Root, left at the stage origin) is no
     // bone of the body: its link to the hips is not drawn.
-    let root_mapped = retargeted
-        .calibration
-        .rig
-        .joints
-        .contains(&Some(bvh.joints[0].name.as_str()));
+    let root_mapped = retargeted.calibration.rig.joints.contains(&Some(bvh.joints[0].name.as_str()));
     let source: Vec<(Vec3, Option<Vec3>)> = bvh
         .joints
         .iter()
         .zip(&source_world)
         .map(|(j, w)| {
             let parent = j.parent.filter(|&p| p != 0 || root_mapped);
-            (
-                w.position * scale + lift,
-                parent.map(|p| source_world[p].position * scale + lift),
-            )
+            (w.position * scale + lift, parent.map(|p| source_world[p].position * scale + lift))
         })
         .collect();
     let image = draw(&canonical, &source).context("cannot allocate the image")?;
-    image
-        .save_png(out)
-        .with_context(|| format!("cannot write {}", out.display()))?;
+    image.save_png(out).with_context(|| format!("cannot write {}", out.display()))?;
     println!(
         "wrote {} (frame {frame} at 60 Hz = source frame {source_frame}, rig {})",
         out.display(),
@@ -72,19 +63,12 @@ fn views(center: Vec3) -> [Box<dyn Fn(Vec3) -> Vec2>; 3] {
     let cx = PANEL_W as f32 / 2.0;
     [
         // Front: camera at +Z looking toward −Z; the body's left (+X) appears on the right.
-        Box::new(move |p: Vec3| {
-            Vec2::new(cx + (p.x - center.x) * PX_PER_M, floor_y - p.y * PX_PER_M)
-        }),
+        Box::new(move |p: Vec3| Vec2::new(cx + (p.x - center.x) * PX_PER_M, floor_y - p.y * PX_PER_M)),
         // Left side: camera at +X looking toward −X; the body faces left (+Z is left).
-        Box::new(move |p: Vec3| {
-            Vec2::new(cx - (p.z - center.z) * PX_PER_M, floor_y - p.y * PX_PER_M)
-        }),
+        Box::new(move |p: Vec3| Vec2::new(cx - (p.z - center.z) * PX_PER_M, floor_y - p.y * PX_PER_M)),
         // Top: camera above looking down, +Z (forward) up the image, +X to the left.
         Box::new(move |p: Vec3| {
-            Vec2::new(
-                cx - (p.x - center.x) * PX_PER_M,
-                PANEL_H as f32 / 2.0 - (p.z - center.z) * PX_PER_M,
-            )
+            Vec2::new(cx - (p.x - center.x) * PX_PER_M, PANEL_H as f32 / 2.0 - (p.z - center.z) * PX_PER_M)
         }),
     ]
 }
@@ -108,11 +92,7 @@ fn line(pixmap: &mut Pixmap, a: Vec2, b: Vec2, color: Color, width: f32, dx: f32
     let mut paint = Paint::default();
     paint.set_color(color);
     paint.anti_alias = true;
-    let stroke = Stroke {
-        width,
-        line_cap: tiny_skia::LineCap::Round,
-        ..Stroke::default()
-    };
+    let stroke = Stroke { width, line_cap: tiny_skia::LineCap::Round, ..Stroke::default() };
     pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
 }
 
@@ -125,14 +105,7 @@ fn draw(canonical: &[Vec3], source: &[(Vec3, Option<Vec3>)]) -> Option<Pixmap> {
     for (v, project) in views(center).iter().enumerate() {
         let dx = (v as u32 * PANEL_W) as f32;
         // Panel separators and the floor.
-        line(
-            &mut pixmap,
-            Vec2::new(0.0, 0.0),
-            Vec2::new(0.0, PANEL_H as f32),
-            grid,
-            2.0,
-            dx,
-        );
+        line(&mut pixmap, Vec2::new(0.0, 0.0), Vec2::new(0.0, PANEL_H as f32), grid, 2.0, dx);
         if v < 2 {
             line(
                 &mut pixmap,
@@ -164,14 +137,7 @@ fn draw(canonical: &[Vec3], source: &[(Vec3, Option<Vec3>)]) -> Option<Pixmap> {
             }
             // +Z (forward) arrow.
             let base = center + Vec3::new(0.0, 0.0, -1.0);
-            line(
-                &mut pixmap,
-                project(base),
-                project(base + Vec3::new(0.0, 0.0, 0.3)),
-                Color::BLACK,
-                2.0,
-                dx,
-            );
+            line(&mut pixmap, project(base), project(base + Vec3::new(0.0, 0.0, 0.3)), Color::BLACK, 2.0, dx);
         }
         for (p, parent) in source {
             if let Some(q) = parent {
@@ -180,26 +146,12 @@ fn draw(canonical: &[Vec3], source: &[(Vec3, Option<Vec3>)]) -> Option<Pixmap> {
         }
         for j in 0..JOINT_COUNT {
             if let Some(p) = PARENTS[j] {
-                line(
-                    &mut pixmap,
-                    project(canonical[p]),
-                    project(canonical[j]),
-                    side_color(j),
-                    5.0,
-                    dx,
-                );
+                line(&mut pixmap, project(canonical[p]), project(canonical[j]), side_color(j), 5.0, dx);
             }
         }
         // The head joint, as a dot.
         let head = canonical[nemo_core::skeleton::joint::HEAD];
-        line(
-            &mut pixmap,
-            project(head),
-            project(head),
-            Color::BLACK,
-            12.0,
-            dx,
-        );
+        line(&mut pixmap, project(head), project(head), Color::BLACK, 12.0, dx);
     }
     Some(pixmap)
 }

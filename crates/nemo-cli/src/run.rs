@@ -36,11 +36,9 @@ pub fn run(args: &Args) -> Result<()> {
     let skeleton = Skeleton::neutral();
     let mut session = Session::new(&model);
     let mut out = std::io::BufWriter::new(
-        std::fs::File::create(&args.out)
-            .with_context(|| format!("cannot write {}", args.out.display()))?,
+        std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?,
     );
-    let (mut rotations, mut joints): (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) =
-        (Vec::new(), Vec::new());
+    let (mut rotations, mut joints): (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) = (Vec::new(), Vec::new());
     let started = Instant::now();
     for frame in &log.frames {
         let body = session.step(&frame.hmd);
@@ -71,25 +69,10 @@ pub fn run(args: &Args) -> Result<()> {
     if log.has_ground_truth() {
         let gt: Vec<_> = log.frames.iter().filter_map(|f| f.ground_truth).collect();
         let gt_rot: Vec<[Quat; JOINT_COUNT]> = gt.iter().map(|p| p.local_rotations).collect();
-        let gt_p: Vec<[Vec3; JOINT_COUNT]> = gt
-            .iter()
-            .map(|p| p.world(&skeleton).map(|j| j.position_m))
-            .collect();
-        let m = sequence_metrics(
-            &rotations,
-            &gt_rot,
-            &joints,
-            &gt_p,
-            f64::from(CANONICAL_FPS),
-        );
+        let gt_p: Vec<[Vec3; JOINT_COUNT]> = gt.iter().map(|p| p.world(&skeleton).map(|j| j.position_m)).collect();
+        let m = sequence_metrics(&rotations, &gt_rot, &joints, &gt_p, f64::from(CANONICAL_FPS));
         let summary = mean_over_sequences(&[m], log.frames.len());
-        print!(
-            "\n{}",
-            markdown_table(&[(
-                format!("{} on {}", args.weights.display(), args.log.display()),
-                summary
-            )])
-        );
+        print!("\n{}", markdown_table(&[(format!("{} on {}", args.weights.display(), args.log.display()), summary)]));
     } else {
         println!("(the log has no ground truth: no metrics)");
     }

@@ -34,11 +34,7 @@ fn nemo_prepare_writes_a_readable_file() {
         .arg(&out)
         .output()
         .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
     let bytes = std::fs::read(&out).unwrap_or_else(|e| panic!("{e}"));
     let st = safetensors::SafeTensors::deserialize(&bytes).unwrap_or_else(|e| panic!("{e}"));
     let frames = st.tensor("features_mc").map(|t| t.shape()[0]).unwrap_or(0);
@@ -49,11 +45,7 @@ fn nemo_prepare_writes_a_readable_file() {
         ("visible_ht", vec![frames, 2]),
         ("clip_offsets", vec![4]),
     ] {
-        assert_eq!(
-            st.tensor(name).map(|t| t.shape().to_vec()).ok(),
-            Some(shape),
-            "{name}"
-        );
+        assert_eq!(st.tensor(name).map(|t| t.shape().to_vec()).ok(), Some(shape), "{name}");
     }
     let _ = std::fs::remove_file(out);
 }
@@ -69,11 +61,7 @@ fn render_skeleton_writes_a_png_and_rejects_a_frame_past_the_end() {
         .arg(&out)
         .output()
         .unwrap_or_else(|e| panic!("{e}"));
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
     let png = std::fs::read(&out).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(&png[1..4], b"PNG");
     let past = nemo()
@@ -85,10 +73,7 @@ fn render_skeleton_writes_a_png_and_rejects_a_frame_past_the_end() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert!(!past.status.success());
     let stderr = String::from_utf8_lossy(&past.stderr);
-    assert!(
-        stderr.contains("07_12.bvh") && stderr.contains("past the clip's end"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("07_12.bvh") && stderr.contains("past the clip's end"), "{stderr}");
     let _ = std::fs::remove_file(out);
 }
 
@@ -96,13 +81,9 @@ fn render_skeleton_writes_a_png_and_rejects_a_frame_past_the_end() {
 fn prepare_names_the_file_and_line_of_a_broken_clip() {
     let dir = temp("broken");
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
-    std::fs::write(dir.join("splits.json"), r#"{"bad.bvh": "train"}"#)
+    std::fs::write(dir.join("splits.json"), r#"{"bad.bvh": "train"}"#).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("bad.bvh"), "HIERARCHY\nROOT hip\n{\n  OFFSET 0 0 zero\n")
         .unwrap_or_else(|e| panic!("{e}"));
-    std::fs::write(
-        dir.join("bad.bvh"),
-        "HIERARCHY\nROOT hip\n{\n  OFFSET 0 0 zero\n",
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
     let out = nemo()
         .args(["prepare", "--split", "train", "--data"])
         .arg(&dir)
@@ -112,10 +93,7 @@ fn prepare_names_the_file_and_line_of_a_broken_clip() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains("bad.bvh:4:") && stderr.contains("OFFSET of joint 'hip' z"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("bad.bvh:4:") && stderr.contains("OFFSET of joint 'hip' z"), "{stderr}");
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -136,11 +114,7 @@ fn real_log_lines(case: &str) -> Vec<String> {
         .arg(&out)
         .output()
         .unwrap_or_else(|e| panic!("{e}"));
-    assert!(
-        made.status.success(),
-        "{}",
-        String::from_utf8_lossy(&made.stderr)
-    );
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
     let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_file(out);
     text.lines().map(str::to_string).collect()
@@ -149,23 +123,13 @@ fn real_log_lines(case: &str) -> Vec<String> {
 /// `nemo log info` on a log whose line `n` (1-based) is replaced: fails, naming file and line.
 fn info_fails(case: &str, n: usize, edit: impl Fn(&str) -> String, expect: &str) {
     let lines = real_log_lines(case);
-    let text: String = lines
-        .iter()
-        .enumerate()
-        .map(|(i, l)| if i + 1 == n { edit(l) } else { l.clone() } + "\n")
-        .collect();
+    let text: String =
+        lines.iter().enumerate().map(|(i, l)| if i + 1 == n { edit(l) } else { l.clone() } + "\n").collect();
     let path = write_log_with(&format!("{case}.nemolog"), &text);
-    let out = nemo()
-        .args(["log", "info"])
-        .arg(&path)
-        .output()
-        .unwrap_or_else(|e| panic!("{e}"));
+    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{case}: accepted");
-    assert!(
-        stderr.contains(&format!("{}:{n}:", path.display())),
-        "{case}: {stderr}"
-    );
+    assert!(stderr.contains(&format!("{}:{n}:", path.display())), "{case}: {stderr}");
     assert!(stderr.contains(expect), "{case}: {stderr}");
     let _ = std::fs::remove_file(path);
 }
@@ -173,24 +137,10 @@ fn info_fails(case: &str, n: usize, edit: impl Fn(&str) -> String, expect: &str)
 #[test]
 fn log_info_describes_the_demo_log() {
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../demo/walk-ht.nemolog");
-    let out = nemo()
-        .args(["log", "info"])
-        .arg(&demo)
-        .output()
-        .unwrap_or_else(|e| panic!("{e}"));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = nemo().args(["log", "info"]).arg(&demo).output().unwrap_or_else(|e| panic!("{e}"));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
-    for want in [
-        "frames: 1224",
-        "duration: 20.383 s",
-        "rate: 60.000 Hz",
-        "ground truth: yes",
-        "scenario: ht",
-    ] {
+    for want in ["frames: 1224", "duration: 20.383 s", "rate: 60.000 Hz", "ground truth: yes", "scenario: ht"] {
         assert!(text.contains(want), "missing '{want}' in:\n{text}");
     }
 }
@@ -207,12 +157,7 @@ fn log_info_rejects_nan() {
 
 #[test]
 fn log_info_rejects_an_infinite_number() {
-    info_fails(
-        "inf",
-        2,
-        |l| l.replacen("\"t\":0.0", "\"t\":1e999", 1),
-        "out of range",
-    );
+    info_fails("inf", 2, |l| l.replacen("\"t\":0.0", "\"t\":1e999", 1), "out of range");
 }
 
 /// The line with its first quaternion (the head's) replaced by `q`.
@@ -224,22 +169,12 @@ fn with_head_q(line: &str, q: &str) -> String {
 
 #[test]
 fn log_info_rejects_a_zero_quaternion() {
-    info_fails(
-        "zero-q",
-        3,
-        |l| with_head_q(l, "0,0,0,0"),
-        "head.q: not a unit quaternion",
-    );
+    info_fails("zero-q", 3, |l| with_head_q(l, "0,0,0,0"), "head.q: not a unit quaternion");
 }
 
 #[test]
 fn log_info_rejects_a_non_unit_quaternion() {
-    info_fails(
-        "scaled-q",
-        3,
-        |l| with_head_q(l, "0,0,0,2"),
-        "not a unit quaternion (norm 2",
-    );
+    info_fails("scaled-q", 3, |l| with_head_q(l, "0,0,0,2"), "not a unit quaternion (norm 2");
 }
 
 #[test]
@@ -258,28 +193,16 @@ fn log_info_rejects_time_going_backwards() {
 
 #[test]
 fn log_info_rejects_a_missing_field() {
-    info_fails(
-        "missing",
-        2,
-        |l| l.replacen("\"head\":", "\"hed\":", 1),
-        "unknown field `hed`",
-    );
+    info_fails("missing", 2, |l| l.replacen("\"head\":", "\"hed\":", 1), "unknown field `hed`");
 }
 
 #[test]
 fn log_info_rejects_an_empty_file() {
     let path = write_log_with("empty.nemolog", "");
-    let out = nemo()
-        .args(["log", "info"])
-        .arg(&path)
-        .output()
-        .unwrap_or_else(|e| panic!("{e}"));
+    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains(&format!("{}:1: empty file", path.display())),
-        "{stderr}"
-    );
+    assert!(stderr.contains(&format!("{}:1: empty file", path.display())), "{stderr}");
 }
 
 #[test]
@@ -288,21 +211,10 @@ fn log_info_rejects_a_truncated_last_line() {
     let mut text: String = lines.iter().map(|l| l.clone() + "\n").collect();
     text.truncate(text.len() - 25);
     let path = write_log_with("truncated.nemolog", &text);
-    let out = nemo()
-        .args(["log", "info"])
-        .arg(&path)
-        .output()
-        .unwrap_or_else(|e| panic!("{e}"));
+    let out = nemo().args(["log", "info"]).arg(&path).output().unwrap_or_else(|e| panic!("{e}"));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains(&format!(
-            "{}:{}: truncated last line",
-            path.display(),
-            lines.len()
-        )),
-        "{stderr}"
-    );
+    assert!(stderr.contains(&format!("{}:{}: truncated last line", path.display(), lines.len())), "{stderr}");
 }
 
 fn weights() -> PathBuf {
@@ -311,10 +223,7 @@ fn weights() -> PathBuf {
 
 #[test]
 fn bench_writes_its_medians_for_threads_batches_and_bf16() {
-    for (extra, batch) in [
-        (vec!["--threads", "2"], 1),
-        (vec!["--batch", "3", "--bf16"], 3),
-    ] {
+    for (extra, batch) in [(vec!["--threads", "2"], 1), (vec!["--batch", "3", "--bf16"], 3)] {
         let json = temp(&format!("bench-{batch}.json"));
         let out = nemo()
             .args(["bench", "--weights"])
@@ -325,11 +234,7 @@ fn bench_writes_its_medians_for_threads_batches_and_bf16() {
             .arg(&json)
             .output()
             .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let text = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("{e}"));
         let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
         for key in ["step_us_median", "floor_us", "frames"] {
@@ -348,7 +253,5 @@ fn bench_refuses_zero_threads() {
         .output()
         .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
     assert!(!out.status.success());
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("--threads and --batch must be at least 1")
-    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--threads and --batch must be at least 1"));
 }

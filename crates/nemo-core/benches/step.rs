@@ -48,10 +48,7 @@ fn bench(c: &mut Criterion) {
     single.finish();
 
     let mut batched = c.benchmark_group("step 64 avatars");
-    batched
-        .throughput(Throughput::Elements(64))
-        .sample_size(20)
-        .measurement_time(Duration::from_secs(8));
+    batched.throughput(Throughput::Elements(64)).sample_size(20).measurement_time(Duration::from_secs(8));
     for threads in [1, 2] {
         let mut batch = SessionBatch::new(&model, 64);
         if let Err(e) = batch.set_threads(threads) {

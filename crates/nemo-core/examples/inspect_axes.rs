@@ -25,10 +25,5 @@ fn main() {
             axis_sum += c;
         }
     }
-    println!(
-        "source x-share {:.2}  canonical x-share {:.2} mean axis {:?}",
-        sx / st,
-        cx / ct,
-        axis_sum.normalize()
-    );
+    println!("source x-share {:.2}  canonical x-share {:.2} mean axis {:?}", sx / st, cx / ct, axis_sum.normalize());
 }

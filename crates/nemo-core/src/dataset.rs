@@ -63,24 +63,13 @@ pub enum DatasetError {
 /// sorted by path.
 pub fn split_clips(data_dir: &Path, split: &str) -> Result<Vec<PathBuf>, DatasetError> {
     let path = data_dir.join("splits.json");
-    let err = |why: String| DatasetError::Splits {
-        path: path.display().to_string(),
-        why,
-    };
+    let err = |why: String| DatasetError::Splits { path: path.display().to_string(), why };
     let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
-    let map: HashMap<String, String> =
-        serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
-    let mut clips: Vec<PathBuf> = map
-        .into_iter()
-        .filter(|(_, s)| s == split)
-        .map(|(p, _)| data_dir.join(p))
-        .collect();
+    let map: HashMap<String, String> = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+    let mut clips: Vec<PathBuf> = map.into_iter().filter(|(_, s)| s == split).map(|(p, _)| data_dir.join(p)).collect();
     clips.sort();
     if clips.is_empty() {
-        return Err(DatasetError::EmptySplit {
-            path: path.display().to_string(),
-            split: split.to_string(),
-        });
+        return Err(DatasetError::EmptySplit { path: path.display().to_string(), split: split.to_string() });
     }
     Ok(clips)
 }
@@ -136,21 +125,14 @@ pub fn prepare_clip(
     let motion = retargeted.motion.resampled(CANONICAL_FPS);
     let mc = encode_motion(&motion, skeleton, frustum, Scenario::Mc);
     let ht = encode_motion(&motion, skeleton, frustum, Scenario::Ht);
-    let joints_world_m = motion
-        .poses
-        .iter()
-        .map(|p| p.world(skeleton).map(|j| j.position_m))
-        .collect();
+    let joints_world_m = motion.poses.iter().map(|p| p.world(skeleton).map(|j| j.position_m)).collect();
     let target_root = motion
         .poses
         .iter()
         .zip(&mc)
         .map(|(p, e)| {
             let heading_from_world = e.heading.rotation.conjugate();
-            (
-                heading_from_world * p.local_rotations[joint::PELVIS],
-                e.heading.inverse_transform_point(p.root_m),
-            )
+            (heading_from_world * p.local_rotations[joint::PELVIS], e.heading.inverse_transform_point(p.root_m))
         })
         .collect();
     Ok(PreparedClip {
@@ -182,10 +164,7 @@ pub fn retarget_error_m(
     for (f, pose) in retargeted.motion.poses.iter().enumerate() {
         let canonical = pose.world(skeleton);
         let source = retargeted.source_world(bvh, f);
-        for (k, j) in [joint::HEAD, joint::LEFT_WRIST, joint::RIGHT_WRIST]
-            .into_iter()
-            .enumerate()
-        {
+        for (k, j) in [joint::HEAD, joint::LEFT_WRIST, joint::RIGHT_WRIST].into_iter().enumerate() {
             if let Some(p) = retargeted.source_position_m(&source, j) {
                 sum[k] += f64::from((canonical[j].position_m - p).length());
             }
@@ -218,10 +197,7 @@ pub fn write_prepared(
     frustum: &Frustum,
     out: &Path,
 ) -> Result<(), DatasetError> {
-    let err = |why: String| DatasetError::Write {
-        path: out.display().to_string(),
-        why,
-    };
+    let err = |why: String| DatasetError::Write { path: out.display().to_string(), why };
     let n: usize = clips.iter().map(|c| c.motion.len()).sum();
     let mut offsets = vec![0i64];
     for c in clips {
@@ -229,12 +205,7 @@ pub fn write_prepared(
     }
     let all = || clips.iter();
     let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = vec![
-        (
-            "clip_offsets".into(),
-            Dtype::I64,
-            vec![clips.len() + 1],
-            i64_bytes(offsets),
-        ),
+        ("clip_offsets".into(), Dtype::I64, vec![clips.len() + 1], i64_bytes(offsets)),
         (
             "features_mc".into(),
             Dtype::F32,
@@ -251,19 +222,14 @@ pub fn write_prepared(
             "visible_ht".into(),
             Dtype::U8,
             vec![n, 2],
-            all()
-                .flat_map(|c| c.visible_ht.iter().flat_map(|v| v.map(u8::from)))
-                .collect(),
+            all().flat_map(|c| c.visible_ht.iter().flat_map(|v| v.map(u8::from))).collect(),
         ),
         (
             "local_rot6d".into(),
             Dtype::F32,
             vec![n, JOINT_COUNT, 6],
             f32_bytes(all().flat_map(|c| {
-                c.motion
-                    .poses
-                    .iter()
-                    .flat_map(|p| p.local_rotations.iter().flat_map(|q| quat_to_6d(*q)))
+                c.motion.poses.iter().flat_map(|p| p.local_rotations.iter().flat_map(|q| quat_to_6d(*q)))
             })),
         ),
         (
@@ -276,11 +242,7 @@ pub fn write_prepared(
             "joints_world_m".into(),
             Dtype::F32,
             vec![n, JOINT_COUNT, 3],
-            f32_bytes(all().flat_map(|c| {
-                c.joints_world_m
-                    .iter()
-                    .flat_map(|js| js.iter().flat_map(|p| p.to_array()))
-            })),
+            f32_bytes(all().flat_map(|c| c.joints_world_m.iter().flat_map(|js| js.iter().flat_map(|p| p.to_array())))),
         ),
         (
             "heading_yaw_rad".into(),
@@ -323,18 +285,12 @@ pub fn write_prepared(
     let views = tensors
         .iter()
         .map(|(name, dtype, shape, bytes)| {
-            TensorView::new(*dtype, shape.clone(), bytes)
-                .map(|v| (name.clone(), v))
-                .map_err(|e| err(e.to_string()))
+            TensorView::new(*dtype, shape.clone(), bytes).map(|v| (name.clone(), v)).map_err(|e| err(e.to_string()))
         })
         .collect::<Result<Vec<_>, _>>()?;
     let entries: Vec<ClipEntry> = clips
         .iter()
-        .map(|c| ClipEntry {
-            name: c.name.clone(),
-            source: c.source.to_string(),
-            frames: c.motion.len(),
-        })
+        .map(|c| ClipEntry { name: c.name.clone(), source: c.source.to_string(), frames: c.motion.len() })
         .collect();
     let metadata: HashMap<String, String> = [
         ("format", "nemo-prepared".to_string()),
@@ -343,10 +299,7 @@ pub fn write_prepared(
         ("split", split.to_string()),
         ("clips", to_json(&entries)),
         ("frustum", to_json(frustum)),
-        (
-            "eyes_from_head_joint_m",
-            to_json(&EYES_FROM_HEAD_JOINT_M.to_array()),
-        ),
+        ("eyes_from_head_joint_m", to_json(&EYES_FROM_HEAD_JOINT_M.to_array())),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))

@@ -20,16 +20,10 @@ pub fn forward_kinematics(
     local_rotations: &[Quat; JOINT_COUNT],
     root_m: Vec3,
 ) -> [JointWorld; JOINT_COUNT] {
-    let mut out = [JointWorld {
-        rotation: Quat::IDENTITY,
-        position_m: Vec3::ZERO,
-    }; JOINT_COUNT];
+    let mut out = [JointWorld { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; JOINT_COUNT];
     for j in 0..JOINT_COUNT {
         out[j] = match PARENTS[j] {
-            None => JointWorld {
-                rotation: local_rotations[j],
-                position_m: root_m,
-            },
+            None => JointWorld { rotation: local_rotations[j], position_m: root_m },
             Some(p) => {
                 let parent = out[p];
                 JointWorld {
@@ -92,10 +86,7 @@ mod tests {
             }
         }
         let forearm = bent[joint::LEFT_WRIST] - bent[joint::LEFT_ELBOW];
-        assert!(
-            forearm.abs_diff_eq(Vec3::new(0.0, 0.0, 0.25), 1e-6),
-            "{forearm}"
-        );
+        assert!(forearm.abs_diff_eq(Vec3::new(0.0, 0.0, 0.25), 1e-6), "{forearm}");
     }
 
     #[test]

@@ -64,15 +64,9 @@ pub struct HmdFrame {
 /// tracked.
 pub fn hmd_frame_from_body(world: &[JointWorld; JOINT_COUNT]) -> HmdFrame {
     let h = world[joint::HEAD];
-    let pose = |j: JointWorld| Pose6 {
-        rotation: j.rotation,
-        position_m: j.position_m,
-    };
+    let pose = |j: JointWorld| Pose6 { rotation: j.rotation, position_m: j.position_m };
     HmdFrame {
-        head: Pose6 {
-            rotation: h.rotation,
-            position_m: h.position_m + h.rotation * EYES_FROM_HEAD_JOINT_M,
-        },
+        head: Pose6 { rotation: h.rotation, position_m: h.position_m + h.rotation * EYES_FROM_HEAD_JOINT_M },
         left_hand: Some(pose(world[joint::LEFT_WRIST])),
         right_hand: Some(pose(world[joint::RIGHT_WRIST])),
     }
@@ -85,17 +79,10 @@ pub fn heading_frame(head: &Pose6) -> Pose6 {
     // the way the body faces (looking down) or away from it (looking up).
     let yaw = heading_yaw_rad(head.rotation).unwrap_or_else(|| {
         let up = head.rotation * Vec3::Y;
-        let facing = if (head.rotation * Vec3::Z).y < 0.0 {
-            up
-        } else {
-            -up
-        };
+        let facing = if (head.rotation * Vec3::Z).y < 0.0 { up } else { -up };
         facing.x.atan2(facing.z)
     });
-    Pose6 {
-        rotation: Quat::from_rotation_y(yaw),
-        position_m: Vec3::new(head.position_m.x, 0.0, head.position_m.z),
-    }
+    Pose6 { rotation: Quat::from_rotation_y(yaw), position_m: Vec3::new(head.position_m.x, 0.0, head.position_m.z) }
 }
 
 const IDENTITY_6D: Rot6d = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
@@ -139,11 +126,7 @@ pub struct EncodedFrame {
 
 impl SignalEncoder {
     pub fn new(fps: f32) -> Self {
-        Self {
-            fps,
-            previous_world: [None; 3],
-            previous_head_space: [None; 2],
-        }
+        Self { fps, previous_world: [None; 3], previous_head_space: [None; 2] }
     }
 
     pub fn reset(&mut self) {
@@ -161,12 +144,8 @@ impl SignalEncoder {
         for (i, signal) in world.iter().enumerate() {
             let Some(pose) = signal else { continue };
             let now = (pose.rotation, pose.position_m);
-            let velocity = self.previous_world[i].map(|(r0, p0)| {
-                (
-                    (r0.conjugate() * now.0).normalize(),
-                    heading_from_world * (now.1 - p0) * self.fps,
-                )
-            });
+            let velocity = self.previous_world[i]
+                .map(|(r0, p0)| ((r0.conjugate() * now.0).normalize(), heading_from_world * (now.1 - p0) * self.fps));
             let rotation = heading_from_world * pose.rotation;
             let position = heading.inverse_transform_point(pose.position_m);
             write_input(&mut features[slot(i)], rotation, position, velocity);
@@ -175,31 +154,16 @@ impl SignalEncoder {
         let mut current_head_space = [None; 2];
         for (k, hand) in [frame.left_hand, frame.right_hand].iter().enumerate() {
             let Some(hand) = hand else { continue };
-            let now = (
-                frame.head.rotation.conjugate() * hand.rotation,
-                frame.head.inverse_transform_point(hand.position_m),
-            );
-            let velocity = self.previous_head_space[k].map(|(r0, p0)| {
-                (
-                    (r0.conjugate() * now.0).normalize(),
-                    (now.1 - p0) * self.fps,
-                )
-            });
-            write_input(
-                &mut features[slot(input::LEFT_HAND_IN_HEAD + k)],
-                now.0,
-                now.1,
-                velocity,
-            );
+            let now =
+                (frame.head.rotation.conjugate() * hand.rotation, frame.head.inverse_transform_point(hand.position_m));
+            let velocity = self.previous_head_space[k]
+                .map(|(r0, p0)| ((r0.conjugate() * now.0).normalize(), (now.1 - p0) * self.fps));
+            write_input(&mut features[slot(input::LEFT_HAND_IN_HEAD + k)], now.0, now.1, velocity);
             current_head_space[k] = Some(now);
         }
         self.previous_world = current_world;
         self.previous_head_space = current_head_space;
-        EncodedFrame {
-            features,
-            observed: [frame.left_hand.is_some(), frame.right_hand.is_some()],
-            heading,
-        }
+        EncodedFrame { features, observed: [frame.left_hand.is_some(), frame.right_hand.is_some()], heading }
     }
 }
 
@@ -236,13 +200,7 @@ mod tests {
     fn features(m: &Motion) -> Vec<[f32; FEATURE_COUNT]> {
         let skeleton = Skeleton::neutral();
         let mut enc = SignalEncoder::new(m.fps);
-        m.poses
-            .iter()
-            .map(|p| {
-                enc.encode(&hmd_frame_from_body(&p.world(&skeleton)))
-                    .features
-            })
-            .collect()
+        m.poses.iter().map(|p| enc.encode(&hmd_frame_from_body(&p.world(&skeleton))).features).collect()
     }
 
     proptest! {
@@ -280,11 +238,7 @@ mod tests {
             p.local_rotations[0] = Quat::from_rotation_x(0.3) * p.local_rotations[0];
         }
         let (a, b) = (features(&m), features(&tilted));
-        assert!(
-            a[3].iter()
-                .zip(b[3].iter())
-                .any(|(x, y)| (x - y).abs() > 1e-2)
-        );
+        assert!(a[3].iter().zip(b[3].iter()).any(|(x, y)| (x - y).abs() > 1e-2));
     }
 
     #[test]
@@ -292,30 +246,18 @@ mod tests {
         let skeleton = Skeleton::neutral();
         let m = motion(1.0);
         let mut enc = SignalEncoder::new(60.0);
-        let frames: Vec<HmdFrame> = m
-            .poses
-            .iter()
-            .map(|p| hmd_frame_from_body(&p.world(&skeleton)))
-            .collect();
+        let frames: Vec<HmdFrame> = m.poses.iter().map(|p| hmd_frame_from_body(&p.world(&skeleton))).collect();
         let first = enc.encode(&frames[0]);
         // First frame: velocities are the identity / zero.
         assert_eq!(&first.features[9..15], &IDENTITY_6D);
         assert_eq!(&first.features[15..18], &[0.0; 3]);
         let second = enc.encode(&frames[1]);
-        assert!(
-            second.features[15..18].iter().any(|v| v.abs() > 1e-4),
-            "head moves"
-        );
-        let hidden = enc.encode(&HmdFrame {
-            left_hand: None,
-            ..frames[2]
-        });
+        assert!(second.features[15..18].iter().any(|v| v.abs() > 1e-4), "head moves");
+        let hidden = enc.encode(&HmdFrame { left_hand: None, ..frames[2] });
         assert_eq!(hidden.observed, [false, true]);
         for slot in [input::LEFT_HAND, input::LEFT_HAND_IN_HEAD] {
             assert!(
-                hidden.features[slot * FEATURES_PER_INPUT..(slot + 1) * FEATURES_PER_INPUT]
-                    .iter()
-                    .all(|v| *v == 0.0)
+                hidden.features[slot * FEATURES_PER_INPUT..(slot + 1) * FEATURES_PER_INPUT].iter().all(|v| *v == 0.0)
             );
         }
         let back = enc.encode(&frames[3]);
@@ -323,10 +265,7 @@ mod tests {
         assert_eq!(&left[9..15], &IDENTITY_6D, "no velocity across a gap");
         assert_eq!(&left[15..18], &[0.0; 3]);
         let right = &back.features[input::RIGHT_HAND * FEATURES_PER_INPUT..][..FEATURES_PER_INPUT];
-        assert!(
-            right[15..18].iter().any(|v| v.abs() > 1e-5),
-            "the tracked hand keeps its velocity"
-        );
+        assert!(right[15..18].iter().any(|v| v.abs() > 1e-5), "the tracked hand keeps its velocity");
     }
 
     #[test]
@@ -334,32 +273,19 @@ mod tests {
         let skeleton = Skeleton::neutral();
         let frame = hmd_frame_from_body(&Pose::rest(&skeleton).world(&skeleton));
         let head = skeleton.rest_positions_m()[joint::HEAD];
-        assert!(
-            frame
-                .head
-                .position_m
-                .abs_diff_eq(head + EYES_FROM_HEAD_JOINT_M, 1e-6)
-        );
+        assert!(frame.head.position_m.abs_diff_eq(head + EYES_FROM_HEAD_JOINT_M, 1e-6));
         let e = SignalEncoder::new(60.0).encode(&frame);
-        assert!(
-            (e.features[6] - 0.0).abs() < 1e-6 && (e.features[8] - 0.0).abs() < 1e-6,
-            "head at the heading origin"
-        );
+        assert!((e.features[6] - 0.0).abs() < 1e-6 && (e.features[8] - 0.0).abs() < 1e-6, "head at the heading origin");
         assert!((e.features[7] - frame.head.position_m.y).abs() < 1e-6);
     }
 
     #[test]
     fn heading_survives_looking_straight_down() {
         let down = Pose6 {
-            rotation: Quat::from_rotation_y(0.7)
-                * Quat::from_rotation_x(std::f32::consts::FRAC_PI_2),
+            rotation: Quat::from_rotation_y(0.7) * Quat::from_rotation_x(std::f32::consts::FRAC_PI_2),
             position_m: Vec3::ZERO,
         };
         let h = heading_frame(&down);
-        assert!(
-            h.rotation.dot(Quat::from_rotation_y(0.7)).abs() > 1.0 - 1e-5,
-            "{:?}",
-            h.rotation
-        );
+        assert!(h.rotation.dot(Quat::from_rotation_y(0.7)).abs() > 1.0 - 1e-5, "{:?}", h.rotation);
     }
 }

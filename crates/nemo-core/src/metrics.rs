@@ -36,10 +36,7 @@ fn mean_over(err: &[[f64; JOINT_COUNT]], joints: &[usize]) -> f64 {
     if err.is_empty() {
         return 0.0;
     }
-    let sum: f64 = err
-        .iter()
-        .map(|e| joints.iter().map(|j| e[*j]).sum::<f64>())
-        .sum();
+    let sum: f64 = err.iter().map(|e| joints.iter().map(|j| e[*j]).sum::<f64>()).sum();
     sum / (err.len() * joints.len()) as f64
 }
 
@@ -66,17 +63,12 @@ pub fn sequence_metrics(
     }
     let mpjre_deg = (rot_sum / (pred_rot.len().max(1) * 21 * 3) as f64).to_degrees();
     let dist = |a: Vec3, b: Vec3| f64::from((a - b).length());
-    let err: Vec<[f64; JOINT_COUNT]> = pred_p
-        .iter()
-        .zip(gt_p)
-        .map(|(p, g)| std::array::from_fn(|j| dist(p[j], g[j])))
-        .collect();
+    let err: Vec<[f64; JOINT_COUNT]> =
+        pred_p.iter().zip(gt_p).map(|(p, g)| std::array::from_fn(|j| dist(p[j], g[j]))).collect();
     let verr: Vec<[f64; JOINT_COUNT]> = (1..pred_p.len())
         .map(|t| {
             std::array::from_fn(|j| {
-                f64::from(
-                    ((pred_p[t][j] - pred_p[t - 1][j]) - (gt_p[t][j] - gt_p[t - 1][j])).length(),
-                ) * fps
+                f64::from(((pred_p[t][j] - pred_p[t - 1][j]) - (gt_p[t][j] - gt_p[t - 1][j])).length()) * fps
             })
         })
         .collect();
@@ -144,13 +136,7 @@ pub fn markdown_table(rows: &[(String, Summary)]) -> String {
             m.lower_mpjve_cm_s,
             m.hh_mpjve_cm_s,
         ];
-        s += &format!(
-            "| {label} | {} |\n",
-            v.iter()
-                .map(|x| format!("{x:.2}"))
-                .collect::<Vec<_>>()
-                .join(" | ")
-        );
+        s += &format!("| {label} | {} |\n", v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(" | "));
     }
     s
 }
@@ -160,10 +146,7 @@ mod tests {
     use super::*;
 
     fn still(t: usize) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) {
-        (
-            vec![[Quat::IDENTITY; JOINT_COUNT]; t],
-            vec![[Vec3::ZERO; JOINT_COUNT]; t],
-        )
+        (vec![[Quat::IDENTITY; JOINT_COUNT]; t], vec![[Vec3::ZERO; JOINT_COUNT]; t])
     }
 
     #[test]
@@ -176,27 +159,15 @@ mod tests {
             }
         }
         let m = sequence_metrics(&r, &r, &q, &p, 60.0);
-        assert!(
-            (m.mpjpe_cm - 3.0).abs() < 1e-5
-                && m.mpjve_cm_s.abs() < 1e-6
-                && (m.hh_mpjpe_cm - 3.0).abs() < 1e-5
-        );
+        assert!((m.mpjpe_cm - 3.0).abs() < 1e-5 && m.mpjve_cm_s.abs() < 1e-6 && (m.hh_mpjpe_cm - 3.0).abs() < 1e-5);
         let mut w = p.clone();
         for (t, f) in w.iter_mut().enumerate() {
             f[20].y = 0.01 * t as f32;
         }
         let m = sequence_metrics(&r, &r, &w, &p, 60.0);
-        assert!(
-            (m.mpjve_cm_s - 60.0 / 22.0).abs() < 1e-3,
-            "{}",
-            m.mpjve_cm_s
-        );
+        assert!((m.mpjve_cm_s - 60.0 / 22.0).abs() < 1e-3, "{}", m.mpjve_cm_s);
         assert!((m.hh_mpjve_cm_s - 20.0).abs() < 1e-3);
-        assert!(
-            m.jitter_1e2_m_s3.abs() < 1e-2,
-            "constant velocity: {}",
-            m.jitter_1e2_m_s3
-        );
+        assert!(m.jitter_1e2_m_s3.abs() < 1e-2, "constant velocity: {}", m.jitter_1e2_m_s3);
     }
 
     #[test]
@@ -210,21 +181,13 @@ mod tests {
             gt[f][5] = Quat::from_rotation_z(-std::f32::consts::PI + 0.01);
         }
         let m = sequence_metrics(&pred, &gt, &p, &p, 60.0);
-        assert!(
-            (m.mpjre_deg - 0.02f64.to_degrees() / 63.0).abs() < 1e-3,
-            "{}",
-            m.mpjre_deg
-        );
+        assert!((m.mpjre_deg - 0.02f64.to_degrees() / 63.0).abs() < 1e-3, "{}", m.mpjre_deg);
     }
 
     #[test]
     fn json_keys_are_the_contract() {
-        let s = serde_json::to_value(mean_over_sequences(&[Metrics::default()], 10))
-            .unwrap_or_default();
-        let mut keys: Vec<&str> = s
-            .as_object()
-            .map(|o| o.keys().map(String::as_str).collect())
-            .unwrap_or_default();
+        let s = serde_json::to_value(mean_over_sequences(&[Metrics::default()], 10)).unwrap_or_default();
+        let mut keys: Vec<&str> = s.as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
         keys.sort();
         let mut want = vec![
             "mpjre_deg",

@@ -16,10 +16,7 @@ pub struct Pose {
 
 impl Pose {
     pub fn rest(skeleton: &Skeleton) -> Self {
-        Self {
-            local_rotations: [Quat::IDENTITY; JOINT_COUNT],
-            root_m: skeleton.offsets_m[0],
-        }
+        Self { local_rotations: [Quat::IDENTITY; JOINT_COUNT], root_m: skeleton.offsets_m[0] }
     }
 
     pub fn world(&self, skeleton: &Skeleton) -> [JointWorld; JOINT_COUNT] {
@@ -44,21 +41,14 @@ impl Motion {
     }
 
     pub fn duration_s(&self) -> f32 {
-        if self.poses.is_empty() {
-            0.0
-        } else {
-            (self.poses.len() - 1) as f32 / self.fps
-        }
+        if self.poses.is_empty() { 0.0 } else { (self.poses.len() - 1) as f32 / self.fps }
     }
 
     /// Resample to `target_fps`: slerp of every local rotation, lerp of the root, at the
     /// times `k / target_fps` that lie within the clip.
     pub fn resampled(&self, target_fps: f32) -> Motion {
         if self.poses.len() < 2 || (self.fps - target_fps).abs() < 1e-6 {
-            return Motion {
-                fps: target_fps,
-                poses: self.poses.clone(),
-            };
+            return Motion { fps: target_fps, poses: self.poses.clone() };
         }
         let count = (self.duration_s() * target_fps + 1e-4).floor() as usize + 1;
         let poses = (0..count)
@@ -69,10 +59,7 @@ impl Motion {
                 interpolate(&self.poses[i], &self.poses[i + 1], t)
             })
             .collect();
-        Motion {
-            fps: target_fps,
-            poses,
-        }
+        Motion { fps: target_fps, poses }
     }
 }
 
@@ -108,10 +95,7 @@ pub fn interpolate(a: &Pose, b: &Pose, t: f32) -> Pose {
     for (q, qb) in local_rotations.iter_mut().zip(&b.local_rotations) {
         *q = q.slerp(*qb, t).normalize();
     }
-    Pose {
-        local_rotations,
-        root_m: a.root_m.lerp(b.root_m, t),
-    }
+    Pose { local_rotations, root_m: a.root_m.lerp(b.root_m, t) }
 }
 
 #[cfg(test)]
@@ -138,14 +122,8 @@ mod tests {
         let c = chained(&[a.clone(), b]);
         assert_eq!(c.len(), 92);
         let (end, start) = (c.poses[60], c.poses[61]);
-        assert!(
-            (end.root_m - start.root_m).length() < 1e-5,
-            "{} vs {}",
-            end.root_m,
-            start.root_m
-        );
-        let heading =
-            |p: &Pose| crate::rotation::heading_yaw_rad(p.local_rotations[0]).unwrap_or(f32::NAN);
+        assert!((end.root_m - start.root_m).length() < 1e-5, "{} vs {}", end.root_m, start.root_m);
+        let heading = |p: &Pose| crate::rotation::heading_yaw_rad(p.local_rotations[0]).unwrap_or(f32::NAN);
         assert!((heading(&end) - heading(&start)).abs() < 1e-5);
         assert_eq!(c.poses[..61], a.poses[..]);
     }
@@ -160,10 +138,7 @@ mod tests {
                 let t = k as f32 / 60.0;
                 assert!((p.root_m.x - t).abs() < 1e-5);
                 let want = Quat::from_rotation_y(t);
-                assert!(
-                    p.local_rotations[0].dot(want).abs() > 1.0 - 1e-6,
-                    "frame {k} from {src_fps}"
-                );
+                assert!(p.local_rotations[0].dot(want).abs() > 1.0 - 1e-6, "frame {k} from {src_fps}");
             }
         }
     }

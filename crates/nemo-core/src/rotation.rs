@@ -12,9 +12,7 @@ pub type Rot6d = [f32; 6];
 
 /// Encode a rotation matrix as 6D.
 pub fn mat3_to_6d(m: Mat3) -> Rot6d {
-    [
-        m.x_axis.x, m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.y, m.y_axis.z,
-    ]
+    [m.x_axis.x, m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.y, m.y_axis.z]
 }
 
 /// Encode a quaternion as 6D.
@@ -29,9 +27,7 @@ pub fn rot6d_to_mat3(r: &Rot6d) -> Mat3 {
     let a1 = Vec3::new(r[0], r[1], r[2]);
     let a2 = Vec3::new(r[3], r[4], r[5]);
     let b1 = a1.try_normalize().unwrap_or(Vec3::X);
-    let b2 = (a2 - b1.dot(a2) * b1)
-        .try_normalize()
-        .unwrap_or_else(|| b1.any_orthonormal_vector());
+    let b2 = (a2 - b1.dot(a2) * b1).try_normalize().unwrap_or_else(|| b1.any_orthonormal_vector());
     Mat3::from_cols(b1, b2, b1.cross(b2))
 }
 
@@ -56,11 +52,7 @@ pub fn quat_to_axis_angle(q: Quat) -> Vec3 {
 /// Quaternion of an axis-angle vector.
 pub fn axis_angle_to_quat(v: Vec3) -> Quat {
     let angle = v.length();
-    if angle < 1e-12 {
-        Quat::IDENTITY
-    } else {
-        Quat::from_axis_angle(v / angle, angle)
-    }
+    if angle < 1e-12 { Quat::IDENTITY } else { Quat::from_axis_angle(v / angle, angle) }
 }
 
 /// The rotation whose frame has `primary` as its first basis direction `a` and `secondary`
@@ -92,9 +84,7 @@ mod tests {
 
     fn quat_strategy() -> impl Strategy<Value = Quat> {
         (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0)
-            .prop_filter("non-zero", |(x, y, z, w)| {
-                x * x + y * y + z * z + w * w > 1e-2
-            })
+            .prop_filter("non-zero", |(x, y, z, w)| x * x + y * y + z * z + w * w > 1e-2)
             .prop_map(|(x, y, z, w)| Quat::from_xyzw(x, y, z, w).normalize())
     }
 
@@ -137,11 +127,7 @@ mod tests {
 
     #[test]
     fn six_d_layout_is_column_major() {
-        let m = Mat3::from_cols(
-            Vec3::new(1.0, 2.0, 3.0),
-            Vec3::new(4.0, 5.0, 6.0),
-            Vec3::ZERO,
-        );
+        let m = Mat3::from_cols(Vec3::new(1.0, 2.0, 3.0), Vec3::new(4.0, 5.0, 6.0), Vec3::ZERO);
         assert_eq!(mat3_to_6d(m), [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
     }
 

@@ -139,16 +139,12 @@ pub struct Skeleton {
 
 impl Skeleton {
     pub fn neutral() -> Self {
-        Self {
-            offsets_m: REST_OFFSETS_M.map(Vec3::from_array),
-        }
+        Self { offsets_m: REST_OFFSETS_M.map(Vec3::from_array) }
     }
 
     /// The same body uniformly scaled by `factor` (e.g. user height / neutral height).
     pub fn scaled(&self, factor: f32) -> Self {
-        Self {
-            offsets_m: self.offsets_m.map(|o| o * factor),
-        }
+        Self { offsets_m: self.offsets_m.map(|o| o * factor) }
     }
 
     /// Joint positions in the rest pose, world frame [m].
@@ -198,37 +194,14 @@ mod tests {
     #[test]
     fn neutral_body_is_symmetric_and_about_1_75_m() {
         let s = Skeleton::neutral();
-        let pairs = [
-            (1, 2),
-            (4, 5),
-            (7, 8),
-            (10, 11),
-            (13, 14),
-            (16, 17),
-            (18, 19),
-            (20, 21),
-        ];
+        let pairs = [(1, 2), (4, 5), (7, 8), (10, 11), (13, 14), (16, 17), (18, 19), (20, 21)];
         let rest = s.rest_positions_m();
         for (l, r) in pairs {
             let (a, b) = (s.offsets_m[l], s.offsets_m[r]);
-            assert_eq!(
-                a,
-                Vec3::new(-b.x, b.y, b.z),
-                "{} vs {}",
-                JOINT_NAMES[l],
-                JOINT_NAMES[r]
-            );
-            assert!(
-                rest[l].x > 0.05,
-                "left joints lie at +X: {}",
-                JOINT_NAMES[l]
-            );
+            assert_eq!(a, Vec3::new(-b.x, b.y, b.z), "{} vs {}", JOINT_NAMES[l], JOINT_NAMES[r]);
+            assert!(rest[l].x > 0.05, "left joints lie at +X: {}", JOINT_NAMES[l]);
         }
-        assert!(
-            (s.height_m() - 1.745).abs() < 1e-4,
-            "height {}",
-            s.height_m()
-        );
+        assert!((s.height_m() - 1.745).abs() < 1e-4, "height {}", s.height_m());
         assert!(rest[joint::LEFT_FOOT].y > 0.0 && rest[joint::LEFT_FOOT].y < 0.05);
         assert!(rest[joint::LEFT_WRIST].x > 0.6, "T-pose arms along X");
         assert!((s.scaled(2.0).height_m() - 3.49).abs() < 1e-3);

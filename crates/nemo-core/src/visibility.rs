@@ -46,12 +46,7 @@ pub struct Frustum {
 
 impl Default for Frustum {
     fn default() -> Self {
-        Self {
-            fov_horizontal_deg: 120.0,
-            fov_vertical_deg: 120.0,
-            near_m: 0.10,
-            far_m: 1.20,
-        }
+        Self { fov_horizontal_deg: 120.0, fov_vertical_deg: 120.0, near_m: 0.10, far_m: 1.20 }
     }
 }
 
@@ -72,13 +67,8 @@ impl Frustum {
         match scenario {
             Scenario::Mc => *frame,
             Scenario::Ht => {
-                let seen =
-                    |hand: Option<Pose6>| hand.filter(|h| self.contains(&frame.head, h.position_m));
-                HmdFrame {
-                    head: frame.head,
-                    left_hand: seen(frame.left_hand),
-                    right_hand: seen(frame.right_hand),
-                }
+                let seen = |hand: Option<Pose6>| hand.filter(|h| self.contains(&frame.head, h.position_m));
+                HmdFrame { head: frame.head, left_hand: seen(frame.left_hand), right_hand: seen(frame.right_hand) }
             }
         }
     }
@@ -92,33 +82,18 @@ mod tests {
     #[test]
     fn frustum_edges() {
         let f = Frustum::default();
-        let head = Pose6 {
-            rotation: Quat::IDENTITY,
-            position_m: Vec3::new(0.0, 1.6, 0.0),
-        };
+        let head = Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::new(0.0, 1.6, 0.0) };
         let at = |x: f32, y: f32, z: f32| f.contains(&head, head.position_m + Vec3::new(x, y, z));
         assert!(at(0.0, 0.0, 0.5), "straight ahead");
-        assert!(
-            at(0.5 * 59f32.to_radians().tan(), 0.0, 0.5),
-            "just inside 60° to the side"
-        );
-        assert!(
-            !at(0.5 * 61f32.to_radians().tan(), 0.0, 0.5),
-            "just outside 60° to the side"
-        );
-        assert!(
-            !at(0.0, -0.5 * 61f32.to_radians().tan(), 0.5),
-            "below the cone"
-        );
+        assert!(at(0.5 * 59f32.to_radians().tan(), 0.0, 0.5), "just inside 60° to the side");
+        assert!(!at(0.5 * 61f32.to_radians().tan(), 0.0, 0.5), "just outside 60° to the side");
+        assert!(!at(0.0, -0.5 * 61f32.to_radians().tan(), 0.5), "below the cone");
         assert!(!at(0.0, 0.0, -0.3), "behind");
         assert!(!at(0.0, 0.0, 0.05), "too close");
         assert!(!at(0.0, 0.0, 1.5), "too far");
         assert!(!at(0.0, -0.7, 0.1), "hanging at the side while walking");
         // Turning the head turns the frustum.
-        let turned = Pose6 {
-            rotation: Quat::from_rotation_y(std::f32::consts::PI),
-            ..head
-        };
+        let turned = Pose6 { rotation: Quat::from_rotation_y(std::f32::consts::PI), ..head };
         assert!(!f.contains(&turned, head.position_m + Vec3::new(0.0, 0.0, 0.5)));
         assert!(f.contains(&turned, head.position_m + Vec3::new(0.0, 0.0, -0.5)));
     }

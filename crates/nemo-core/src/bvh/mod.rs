@@ -75,11 +75,7 @@ pub struct BvhWorld {
 
 impl Bvh {
     pub fn frame_count(&self) -> usize {
-        if self.channel_count == 0 {
-            0
-        } else {
-            self.values.len() / self.channel_count
-        }
+        if self.channel_count == 0 { 0 } else { self.values.len() / self.channel_count }
     }
 
     pub fn fps(&self) -> f32 {
@@ -119,16 +115,10 @@ impl Bvh {
         let mut out: Vec<BvhWorld> = Vec::with_capacity(self.joints.len());
         for (i, j) in self.joints.iter().enumerate() {
             let (rotation, translation) = self.local(i, frame);
-            let (rotation, translation) = if frame.is_none() {
-                (Quat::IDENTITY, j.offset)
-            } else {
-                (rotation, translation)
-            };
+            let (rotation, translation) =
+                if frame.is_none() { (Quat::IDENTITY, j.offset) } else { (rotation, translation) };
             out.push(match j.parent {
-                None => BvhWorld {
-                    rotation,
-                    position: translation,
-                },
+                None => BvhWorld { rotation, position: translation },
                 Some(p) => {
                     let parent = out[p];
                     BvhWorld {

@@ -29,12 +29,7 @@ pub fn read_bvh(path: &Path) -> Result<Bvh, BvhError> {
 
 /// Parse BVH text; `origin` names it in errors (a path, or e.g. `<memory>`).
 pub fn parse_bvh(text: &str, origin: &str) -> Result<Bvh, BvhError> {
-    let mut p = Parser {
-        origin,
-        tokens: tokenize(text),
-        pos: 0,
-        last_line: text.lines().count().max(1),
-    };
+    let mut p = Parser { origin, tokens: tokenize(text), pos: 0, last_line: text.lines().count().max(1) };
     p.parse()
 }
 
@@ -47,12 +42,7 @@ struct Token<'a> {
 fn tokenize(text: &str) -> Vec<Token<'_>> {
     text.lines()
         .enumerate()
-        .flat_map(|(i, l)| {
-            l.split_whitespace().map(move |t| Token {
-                text: t,
-                line: i + 1,
-            })
-        })
+        .flat_map(|(i, l)| l.split_whitespace().map(move |t| Token { text: t, line: i + 1 }))
         .collect()
 }
 
@@ -65,11 +55,7 @@ struct Parser<'a> {
 
 impl<'a> Parser<'a> {
     fn error(&self, line: usize, message: impl Into<String>) -> BvhError {
-        BvhError {
-            path: self.origin.to_string(),
-            line,
-            message: message.into(),
-        }
+        BvhError { path: self.origin.to_string(), line, message: message.into() }
     }
 
     /// The line of the next token, or the file's last line at end of input.
@@ -79,10 +65,7 @@ impl<'a> Parser<'a> {
 
     fn next(&mut self, expected: &str) -> Result<Token<'a>, BvhError> {
         let Some(t) = self.tokens.get(self.pos).copied() else {
-            return Err(self.error(
-                self.last_line,
-                format!("unexpected end of file, expected {expected}"),
-            ));
+            return Err(self.error(self.last_line, format!("unexpected end of file, expected {expected}")));
         };
         self.pos += 1;
         Ok(t)
@@ -99,12 +82,10 @@ impl<'a> Parser<'a> {
 
     fn number(&mut self, what: &str) -> Result<f32, BvhError> {
         let t = self.next(what)?;
-        let v: f32 = t.text.parse().map_err(|_| {
-            self.error(
-                t.line,
-                format!("expected a number for {what}, found '{}'", t.text),
-            )
-        })?;
+        let v: f32 = t
+            .text
+            .parse()
+            .map_err(|_| self.error(t.line, format!("expected a number for {what}, found '{}'", t.text)))?;
         if !v.is_finite() {
             return Err(self.error(t.line, format!("{what} is not finite ('{}')", t.text)));
         }
@@ -134,44 +115,30 @@ impl<'a> Parser<'a> {
         if let Some(t) = self.tokens.get(self.pos)
             && !t.text.eq_ignore_ascii_case("MOTION")
         {
-            return Err(self.error(t.line, format!("expected 'MOTION' after the hierarchy (only one ROOT is supported), found '{}'", t.text)));
+            return Err(self.error(
+                t.line,
+                format!("expected 'MOTION' after the hierarchy (only one ROOT is supported), found '{}'", t.text),
+            ));
         }
         self.expect("MOTION")?;
         self.expect("Frames:")?;
         let frames_line = self.line();
         let frames_token = self.next("the frame count")?;
         let frames: usize = frames_token.text.parse().map_err(|_| {
-            self.error(
-                frames_line,
-                format!(
-                    "expected a whole number of frames, found '{}'",
-                    frames_token.text
-                ),
-            )
+            self.error(frames_line, format!("expected a whole number of frames, found '{}'", frames_token.text))
         })?;
         let line = self.expect("Frame")?;
         let time_token = self.next("'Time:'")?;
         if !time_token.text.eq_ignore_ascii_case("Time:") {
-            return Err(self.error(
-                line,
-                format!("expected 'Frame Time:', found 'Frame {}'", time_token.text),
-            ));
+            return Err(self.error(line, format!("expected 'Frame Time:', found 'Frame {}'", time_token.text)));
         }
         let time_line = self.line();
         let frame_time_s = self.number("the frame time")?;
         if frame_time_s <= 0.0 {
-            return Err(self.error(
-                time_line,
-                format!("frame time must be positive, found {frame_time_s}"),
-            ));
+            return Err(self.error(time_line, format!("frame time must be positive, found {frame_time_s}")));
         }
         let values = self.frames(frames, channel_count, &joints)?;
-        Ok(Bvh {
-            joints,
-            frame_time_s,
-            channel_count,
-            values,
-        })
+        Ok(Bvh { joints, frame_time_s, channel_count, values })
     }
 
     fn joint(
@@ -191,31 +158,23 @@ impl<'a> Parser<'a> {
         self.expect("CHANNELS")?;
         let count_line = self.line();
         let count_token = self.next("the channel count")?;
-        let count: usize = count_token
-            .text
-            .parse()
-            .ok()
-            .filter(|c| *c <= 6)
-            .ok_or_else(|| {
-                self.error(
-                    count_line,
-                    format!(
-                        "expected a channel count from 0 to 6 for joint '{name}', found '{}'",
-                        count_token.text
-                    ),
-                )
-            })?;
+        let count: usize = count_token.text.parse().ok().filter(|c| *c <= 6).ok_or_else(|| {
+            self.error(
+                count_line,
+                format!("expected a channel count from 0 to 6 for joint '{name}', found '{}'", count_token.text),
+            )
+        })?;
         let mut channels = Vec::with_capacity(count);
         for _ in 0..count {
             let t = self.next("a channel name")?;
             let c = Channel::from_name(t.text).ok_or_else(|| {
-                self.error(t.line, format!("expected a channel name (Xposition … Zrotation) for joint '{name}', found '{}'", t.text))
+                self.error(
+                    t.line,
+                    format!("expected a channel name (Xposition … Zrotation) for joint '{name}', found '{}'", t.text),
+                )
             })?;
             if channels.contains(&c) {
-                return Err(self.error(
-                    t.line,
-                    format!("channel '{}' repeated in joint '{name}'", t.text),
-                ));
+                return Err(self.error(t.line, format!("channel '{}' repeated in joint '{name}'", t.text)));
             }
             channels.push(c);
         }
@@ -233,59 +192,37 @@ impl<'a> Parser<'a> {
             let t = self.next("'JOINT', 'End Site' or '}'")?;
             match t.text {
                 "}" => return Ok(()),
-                s if s.eq_ignore_ascii_case("JOINT") => {
-                    self.joint(Some(index), joints, channel_count)?
-                }
+                s if s.eq_ignore_ascii_case("JOINT") => self.joint(Some(index), joints, channel_count)?,
                 s if s.eq_ignore_ascii_case("End") => {
                     let site = self.next("'Site'")?;
                     if !site.text.eq_ignore_ascii_case("Site") {
-                        return Err(self.error(
-                            site.line,
-                            format!("expected 'End Site', found 'End {}'", site.text),
-                        ));
+                        return Err(self.error(site.line, format!("expected 'End Site', found 'End {}'", site.text)));
                     }
                     self.expect("{")?;
                     self.expect("OFFSET")?;
                     let end = self.vec3(&format!("End Site OFFSET of joint '{name}'"))?;
                     self.expect("}")?;
                     if joints[index].end_site.replace(end).is_some() {
-                        return Err(self.error(
-                            site.line,
-                            format!("joint '{name}' has more than one End Site"),
-                        ));
+                        return Err(self.error(site.line, format!("joint '{name}' has more than one End Site")));
                     }
                 }
-                other => return Err(self.error(
-                    t.line,
-                    format!(
-                        "expected 'JOINT', 'End Site' or '}}' in joint '{name}', found '{other}'"
-                    ),
-                )),
+                other => {
+                    return Err(self.error(
+                        t.line,
+                        format!("expected 'JOINT', 'End Site' or '}}' in joint '{name}', found '{other}'"),
+                    ));
+                }
             }
         }
     }
 
-    fn frames(
-        &mut self,
-        frames: usize,
-        channel_count: usize,
-        joints: &[BvhJoint],
-    ) -> Result<Vec<f32>, BvhError> {
+    fn frames(&mut self, frames: usize, channel_count: usize, joints: &[BvhJoint]) -> Result<Vec<f32>, BvhError> {
         let mut values = Vec::with_capacity(frames * channel_count);
         let channel_label = |k: usize| -> String {
-            joints
-                .iter()
-                .find(|j| k >= j.first_channel && k < j.first_channel + j.channels.len())
-                .map_or_else(
-                    || format!("channel {k}"),
-                    |j| {
-                        format!(
-                            "{:?} of joint '{}'",
-                            j.channels[k - j.first_channel],
-                            j.name
-                        )
-                    },
-                )
+            joints.iter().find(|j| k >= j.first_channel && k < j.first_channel + j.channels.len()).map_or_else(
+                || format!("channel {k}"),
+                |j| format!("{:?} of joint '{}'", j.channels[k - j.first_channel], j.name),
+            )
         };
         for f in 0..frames {
             let Some(first) = self.tokens.get(self.pos) else {
@@ -301,42 +238,26 @@ impl<'a> Parser<'a> {
             }
             let found = self.pos - start;
             if found != channel_count {
-                return Err(self.error(
-                    line,
-                    format!(
-                        "frame {f} has {found} values, expected {channel_count} (one per channel)"
-                    ),
-                ));
+                return Err(self
+                    .error(line, format!("frame {f} has {found} values, expected {channel_count} (one per channel)")));
             }
             for (k, t) in self.tokens[start..self.pos].iter().enumerate() {
                 let v: f32 = t.text.parse().map_err(|_| {
                     self.error(
                         line,
-                        format!(
-                            "frame {f}: expected a number for {}, found '{}'",
-                            channel_label(k),
-                            t.text
-                        ),
+                        format!("frame {f}: expected a number for {}, found '{}'", channel_label(k), t.text),
                     )
                 })?;
                 if !v.is_finite() {
-                    return Err(self.error(
-                        line,
-                        format!(
-                            "frame {f}: {} is not finite ('{}')",
-                            channel_label(k),
-                            t.text
-                        ),
-                    ));
+                    return Err(
+                        self.error(line, format!("frame {f}: {} is not finite ('{}')", channel_label(k), t.text))
+                    );
                 }
                 values.push(v);
             }
         }
         if let Some(t) = self.tokens.get(self.pos) {
-            return Err(self.error(
-                t.line,
-                format!("more motion lines than the {frames} frames the header declares"),
-            ));
+            return Err(self.error(t.line, format!("more motion lines than the {frames} frames the header declares")));
         }
         Ok(values)
     }

@@ -37,10 +37,7 @@ fn err(text: &str) -> (usize, String) {
         Ok(_) => panic!("expected an error for:\n{text}"),
         Err(e) => {
             let shown = e.to_string();
-            assert!(
-                shown.starts_with(&format!("clip.bvh:{}: ", e.line)),
-                "error names file and line: {shown}"
-            );
+            assert!(shown.starts_with(&format!("clip.bvh:{}: ", e.line)), "error names file and line: {shown}");
             (e.line, e.message)
         }
     }
@@ -48,12 +45,7 @@ fn err(text: &str) -> (usize, String) {
 
 /// VALID with the `n`-th line (1-based) replaced.
 fn with_line(n: usize, replacement: &str) -> String {
-    VALID
-        .lines()
-        .enumerate()
-        .map(|(i, l)| if i + 1 == n { replacement } else { l })
-        .collect::<Vec<_>>()
-        .join("\n")
+    VALID.lines().enumerate().map(|(i, l)| if i + 1 == n { replacement } else { l }).collect::<Vec<_>>().join("\n")
 }
 
 #[test]
@@ -92,13 +84,7 @@ fn position_channels_replace_the_offset() {
     assert_eq!(leg_t, Vec3::new(5.0, 5.0, 5.0));
     let world = bvh.world(Some(0));
     // hip rotated 90 deg about Z at (1, 90, 3); spine offset (0, 10, 0) -> (-10, 0, 0) rotated.
-    assert!(
-        world[1]
-            .position
-            .abs_diff_eq(Vec3::new(1.0 - 10.0, 90.0, 3.0), 1e-4),
-        "{}",
-        world[1].position
-    );
+    assert!(world[1].position.abs_diff_eq(Vec3::new(1.0 - 10.0, 90.0, 3.0), 1e-4), "{}", world[1].position);
     // the zero pose uses OFFSETs only.
     let rest = bvh.world(None);
     assert_eq!(rest[2].position, Vec3::new(2.0, -1.0, 0.0));
@@ -129,10 +115,7 @@ fn missing_root() {
 fn offset_not_a_number() {
     let (line, msg) = err(&with_line(8, "    OFFSET 0 ten 0"));
     assert_eq!(line, 8);
-    assert!(
-        msg.contains("OFFSET of joint 'spine' y") && msg.contains("'ten'"),
-        "{msg}"
-    );
+    assert!(msg.contains("OFFSET of joint 'spine' y") && msg.contains("'ten'"), "{msg}");
 }
 
 #[test]
@@ -144,36 +127,21 @@ fn offset_not_finite() {
 
 #[test]
 fn channel_count_out_of_range() {
-    let (line, msg) = err(&with_line(
-        9,
-        "    CHANNELS 7 Xrotation Yrotation Zrotation",
-    ));
+    let (line, msg) = err(&with_line(9, "    CHANNELS 7 Xrotation Yrotation Zrotation"));
     assert_eq!(line, 9);
-    assert!(
-        msg.contains("channel count from 0 to 6") && msg.contains("'7'"),
-        "{msg}"
-    );
+    assert!(msg.contains("channel count from 0 to 6") && msg.contains("'7'"), "{msg}");
 }
 
 #[test]
 fn unknown_channel_name() {
-    let (line, msg) = err(&with_line(
-        9,
-        "    CHANNELS 3 Xrotation Wrotation Zrotation",
-    ));
+    let (line, msg) = err(&with_line(9, "    CHANNELS 3 Xrotation Wrotation Zrotation"));
     assert_eq!(line, 9);
-    assert!(
-        msg.contains("channel name") && msg.contains("'Wrotation'"),
-        "{msg}"
-    );
+    assert!(msg.contains("channel name") && msg.contains("'Wrotation'"), "{msg}");
 }
 
 #[test]
 fn repeated_channel() {
-    let (line, msg) = err(&with_line(
-        9,
-        "    CHANNELS 3 Xrotation Xrotation Zrotation",
-    ));
+    let (line, msg) = err(&with_line(9, "    CHANNELS 3 Xrotation Xrotation Zrotation"));
     assert_eq!(line, 9);
     assert!(msg.contains("repeated"), "{msg}");
 }
@@ -182,10 +150,7 @@ fn repeated_channel() {
 fn unexpected_keyword_in_joint() {
     let (line, msg) = err(&with_line(10, "    Ending Site"));
     assert_eq!(line, 10);
-    assert!(
-        msg.contains("expected 'JOINT', 'End Site' or '}'") && msg.contains("'Ending'"),
-        "{msg}"
-    );
+    assert!(msg.contains("expected 'JOINT', 'End Site' or '}'") && msg.contains("'Ending'"), "{msg}");
 }
 
 #[test]
@@ -214,10 +179,7 @@ fn missing_motion_section() {
 fn frame_count_not_a_number() {
     let (line, msg) = err(&with_line(22, "Frames: two"));
     assert_eq!(line, 22);
-    assert!(
-        msg.contains("whole number of frames") && msg.contains("'two'"),
-        "{msg}"
-    );
+    assert!(msg.contains("whole number of frames") && msg.contains("'two'"), "{msg}");
 }
 
 #[test]
@@ -252,22 +214,14 @@ fn frame_with_too_many_values() {
 fn frame_value_not_a_number() {
     let (line, msg) = err(&with_line(25, "0 0 0 0 0 0 10 x 30 5 5 5 0 0 0"));
     assert_eq!(line, 25);
-    assert!(
-        msg.contains("frame 1")
-            && msg.contains("Yrotation of joint 'spine'")
-            && msg.contains("'x'"),
-        "{msg}"
-    );
+    assert!(msg.contains("frame 1") && msg.contains("Yrotation of joint 'spine'") && msg.contains("'x'"), "{msg}");
 }
 
 #[test]
 fn frame_value_not_finite() {
     let (line, msg) = err(&with_line(24, "1 inf 3 90 0 0 0 0 0 2 -1 0 0 0 0"));
     assert_eq!(line, 24);
-    assert!(
-        msg.contains("Yposition of joint 'hip'") && msg.contains("not finite"),
-        "{msg}"
-    );
+    assert!(msg.contains("Yposition of joint 'hip'") && msg.contains("not finite"), "{msg}");
 }
 
 #[test]
@@ -275,10 +229,7 @@ fn truncated_motion() {
     let text: String = VALID.lines().take(24).collect::<Vec<_>>().join("\n");
     let (line, msg) = err(&text);
     assert_eq!(line, 24);
-    assert!(
-        msg.contains("truncated motion: the header declares 2 frames, found 1"),
-        "{msg}"
-    );
+    assert!(msg.contains("truncated motion: the header declares 2 frames, found 1"), "{msg}");
 }
 
 #[test]
@@ -291,10 +242,7 @@ fn more_frames_than_declared() {
 
 #[test]
 fn two_roots() {
-    let text = VALID.replace(
-        "MOTION",
-        "ROOT other\n{\n OFFSET 0 0 0\n CHANNELS 0\n}\nMOTION",
-    );
+    let text = VALID.replace("MOTION", "ROOT other\n{\n OFFSET 0 0 0\n CHANNELS 0\n}\nMOTION");
     let (line, msg) = err(&text);
     assert_eq!(line, 21);
     assert!(msg.contains("only one ROOT"), "{msg}");
@@ -302,11 +250,6 @@ fn two_roots() {
 
 #[test]
 fn unreadable_file_is_an_error_naming_it() {
-    let e =
-        super::read_bvh(std::path::Path::new("/nonexistent/clip.bvh")).expect_err("missing file");
-    assert!(
-        e.to_string()
-            .starts_with("/nonexistent/clip.bvh:0: cannot read file"),
-        "{e}"
-    );
+    let e = super::read_bvh(std::path::Path::new("/nonexistent/clip.bvh")).expect_err("missing file");
+    assert!(e.to_string().starts_with("/nonexistent/clip.bvh:0: cannot read file"), "{e}");
 }

@@ -22,20 +22,14 @@ pub enum CheckpointError {
     #[error("{path}: not a torch.save checkpoint this reader supports: {why}")]
     Torch { path: String, why: String },
     #[error("{path}: tensor '{name}': {why}")]
-    Tensor {
-        path: String,
-        name: String,
-        why: String,
-    },
+    Tensor { path: String, name: String, why: String },
 }
 
 /// Read a state_dict from a `.pt`/`.pth` (`torch.save` zip) or `.safetensors` file, chosen by
 /// its first bytes (a zip starts with `PK\x03\x04`).
 pub fn load_weights(path: &Path) -> Result<WeightStore, CheckpointError> {
-    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io {
-        path: path.display().to_string(),
-        why: e.to_string(),
-    })?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| CheckpointError::Io { path: path.display().to_string(), why: e.to_string() })?;
     let origin = path.display().to_string();
     let tensors = if bytes.starts_with(b"PK\x03\x04") {
         torch_zip::read(&bytes, &origin)?

@@ -81,12 +81,7 @@ enum Value {
 
 /// Interpret `data.pkl`: the state_dict's (name, tensor) pairs in file order.
 pub fn read_state_dict(bytes: &[u8]) -> Result<Vec<(String, TensorRef)>, PickleError> {
-    let mut m = Machine {
-        bytes,
-        pos: 0,
-        stack: Vec::new(),
-        memo: HashMap::new(),
-    };
+    let mut m = Machine { bytes, pos: 0, stack: Vec::new(), memo: HashMap::new() };
     let value = m.run()?;
     let Value::Dict(items) = value else {
         return Err(m.err("the pickle is not a dict of tensors (a state_dict)".into()));
@@ -95,10 +90,7 @@ pub fn read_state_dict(bytes: &[u8]) -> Result<Vec<(String, TensorRef)>, PickleE
         .into_iter()
         .map(|(k, v)| match (k, v) {
             (Value::Str(name), Value::Tensor(t)) => Ok((name, t)),
-            (Value::Str(name), other) => Err(m.err(format!(
-                "entry '{name}' is not a tensor but {}",
-                kind(&other)
-            ))),
+            (Value::Str(name), other) => Err(m.err(format!("entry '{name}' is not a tensor but {}", kind(&other)))),
             (other, _) => Err(m.err(format!("a key is not a string but {}", kind(&other)))),
         })
         .collect()
@@ -130,10 +122,7 @@ struct Machine<'a> {
 
 impl Machine<'_> {
     fn err(&self, message: String) -> PickleError {
-        PickleError {
-            offset: self.pos,
-            message,
-        }
+        PickleError { offset: self.pos, message }
     }
 
     fn take(&mut self, n: usize) -> Result<&[u8], PickleError> {
@@ -164,8 +153,7 @@ impl Machine<'_> {
             .map(|i| start + i)
             .ok_or_else(|| self.err("unterminated line".into()))?;
         self.pos = end + 1;
-        String::from_utf8(self.bytes[start..end].to_vec())
-            .map_err(|_| self.err("line is not UTF-8".into()))
+        String::from_utf8(self.bytes[start..end].to_vec()).map_err(|_| self.err("line is not UTF-8".into()))
     }
 
     fn string(&mut self, n: usize) -> Result<String, PickleError> {
@@ -174,9 +162,7 @@ impl Machine<'_> {
     }
 
     fn pop(&mut self) -> Result<Value, PickleError> {
-        self.stack
-            .pop()
-            .ok_or_else(|| self.err("stack underflow".into()))
+        self.stack.pop().ok_or_else(|| self.err("stack underflow".into()))
     }
 
     fn pop_mark(&mut self) -> Result<Vec<Value>, PickleError> {
@@ -192,17 +178,11 @@ impl Machine<'_> {
 
     fn top(&mut self) -> Result<&mut Value, PickleError> {
         let pos = self.pos;
-        self.stack.last_mut().ok_or(PickleError {
-            offset: pos,
-            message: "stack underflow".into(),
-        })
+        self.stack.last_mut().ok_or(PickleError { offset: pos, message: "stack underflow".into() })
     }
 
     fn global(&self, module: String, name: String) -> Result<Value, PickleError> {
-        if ALLOWED_GLOBALS
-            .iter()
-            .any(|(m, n)| *m == module && *n == name)
-        {
+        if ALLOWED_GLOBALS.iter().any(|(m, n)| *m == module && *n == name) {
             Ok(Value::Global(module, name))
         } else {
             Err(self.err(format!(
@@ -264,9 +244,7 @@ impl Machine<'_> {
                     // `_metadata` (module versions): not needed, dropped.
                     self.pop()?;
                     if !matches!(self.top()?, Value::Dict(_) | Value::Tensor(_)) {
-                        return Err(
-                            self.err("BUILD on something other than a dict or tensor".into())
-                        );
+                        return Err(self.err("BUILD on something other than a dict or tensor".into()));
                     }
                 }
                 b'}' => self.stack.push(Value::Dict(Vec::new())),
@@ -391,21 +369,13 @@ impl Machine<'_> {
     }
 
     fn memoize(&mut self, k: u32) -> Result<(), PickleError> {
-        let v = self
-            .stack
-            .last()
-            .cloned()
-            .ok_or_else(|| self.err("memoize on an empty stack".into()))?;
+        let v = self.stack.last().cloned().ok_or_else(|| self.err("memoize on an empty stack".into()))?;
         self.memo.insert(k, v);
         Ok(())
     }
 
     fn recall(&mut self, k: u32) -> Result<(), PickleError> {
-        let v = self
-            .memo
-            .get(&k)
-            .cloned()
-            .ok_or_else(|| self.err(format!("memo {k} was never stored")))?;
+        let v = self.memo.get(&k).cloned().ok_or_else(|| self.err(format!("memo {k} was never stored")))?;
         self.stack.push(v);
         Ok(())
     }
@@ -416,10 +386,7 @@ impl Machine<'_> {
         }
         let pos = self.pos;
         let Value::Dict(d) = self.top()? else {
-            return Err(PickleError {
-                offset: pos,
-                message: "SETITEM(S) on something other than a dict".into(),
-            });
+            return Err(PickleError { offset: pos, message: "SETITEM(S) on something other than a dict".into() });
         };
         let mut it = items.into_iter();
         while let (Some(k), Some(v)) = (it.next(), it.next()) {
@@ -431,10 +398,7 @@ impl Machine<'_> {
     fn list_extend(&mut self, items: Vec<Value>) -> Result<(), PickleError> {
         let pos = self.pos;
         let Value::List(l) = self.top()? else {
-            return Err(PickleError {
-                offset: pos,
-                message: "APPEND(S) on something other than a list".into(),
-            });
+            return Err(PickleError { offset: pos, message: "APPEND(S) on something other than a list".into() });
         };
         l.extend(items);
         Ok(())
@@ -459,19 +423,12 @@ impl Machine<'_> {
                     ("torch", "DoubleStorage") => StorageDtype::F64,
                     ("torch", "LongStorage") => StorageDtype::I64,
                     _ => {
-                        return Err(
-                            self.err(format!("storage type '{module}.{name}' is not supported"))
-                        );
+                        return Err(self.err(format!("storage type '{module}.{name}' is not supported")));
                     }
                 };
-                Ok(Value::Storage {
-                    dtype,
-                    key: key.clone(),
-                })
+                Ok(Value::Storage { dtype, key: key.clone() })
             }
-            _ => {
-                Err(self.err("persistent id is not ('storage', type, key, location, numel)".into()))
-            }
+            _ => Err(self.err("persistent id is not ('storage', type, key, location, numel)".into())),
         }
     }
 
@@ -485,30 +442,22 @@ impl Machine<'_> {
         match (module.as_str(), name.as_str()) {
             ("collections", "OrderedDict") if args.is_empty() => Ok(Value::Dict(Vec::new())),
             ("torch._utils", "_rebuild_tensor_v2") => {
-                let [
-                    Value::Storage { dtype, key },
-                    Value::Int(offset),
-                    Value::Tuple(size),
-                    Value::Tuple(stride),
-                    ..,
-                ] = args.as_slice()
+                let [Value::Storage { dtype, key }, Value::Int(offset), Value::Tuple(size), Value::Tuple(stride), ..] =
+                    args.as_slice()
                 else {
-                    return Err(self.err(
-                        "_rebuild_tensor_v2 arguments are not (storage, offset, size, stride, …)"
-                            .into(),
-                    ));
+                    return Err(
+                        self.err("_rebuild_tensor_v2 arguments are not (storage, offset, size, stride, …)".into())
+                    );
                 };
                 let dims = |t: &[Value]| -> Result<Vec<usize>, PickleError> {
                     t.iter()
                         .map(|v| match v {
                             Value::Int(i) if *i >= 0 => Ok(*i as usize),
-                            _ => Err(self
-                                .err("a tensor size or stride is not a non-negative int".into())),
+                            _ => Err(self.err("a tensor size or stride is not a non-negative int".into())),
                         })
                         .collect()
                 };
-                let offset = usize::try_from(*offset)
-                    .map_err(|_| self.err("negative storage offset".into()))?;
+                let offset = usize::try_from(*offset).map_err(|_| self.err("negative storage offset".into()))?;
                 Ok(Value::Tensor(TensorRef {
                     storage_key: key.clone(),
                     dtype: *dtype,

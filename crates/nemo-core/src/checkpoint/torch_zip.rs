@@ -9,16 +9,10 @@ use super::pickle::{StorageDtype, read_state_dict};
 use super::{CheckpointError, decode};
 use crate::tensor::Tensor;
 
-pub(super) fn read(
-    bytes: &[u8],
-    origin: &str,
-) -> Result<BTreeMap<String, Tensor>, CheckpointError> {
-    let torch = |why: String| CheckpointError::Torch {
-        path: origin.to_string(),
-        why,
-    };
-    let mut zip = zip::ZipArchive::new(std::io::Cursor::new(bytes))
-        .map_err(|e| torch(format!("not a zip archive: {e}")))?;
+pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor>, CheckpointError> {
+    let torch = |why: String| CheckpointError::Torch { path: origin.to_string(), why };
+    let mut zip =
+        zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| torch(format!("not a zip archive: {e}")))?;
     let names: Vec<String> = zip
         .file_names()
         .map(|n| n.map(|n| n.to_string()))
@@ -31,12 +25,9 @@ pub(super) fn read(
         .clone();
     let prefix = pkl.trim_end_matches("data.pkl").to_string();
     let mut entry = |name: &str| -> Result<Vec<u8>, CheckpointError> {
-        let mut f = zip
-            .by_name(name)
-            .map_err(|e| torch(format!("entry '{name}': {e}")))?;
+        let mut f = zip.by_name(name).map_err(|e| torch(format!("entry '{name}': {e}")))?;
         let mut out = Vec::new();
-        f.read_to_end(&mut out)
-            .map_err(|e| torch(format!("entry '{name}': {e}")))?;
+        f.read_to_end(&mut out).map_err(|e| torch(format!("entry '{name}': {e}")))?;
         Ok(out)
     };
     if names.contains(&format!("{prefix}byteorder")) {
@@ -53,11 +44,7 @@ pub(super) fn read(
     let mut storages: BTreeMap<String, Vec<u8>> = BTreeMap::new();
     let mut out = BTreeMap::new();
     for (name, r) in refs {
-        let err = |why: String| CheckpointError::Tensor {
-            path: origin.to_string(),
-            name: name.clone(),
-            why,
-        };
+        let err = |why: String| CheckpointError::Tensor { path: origin.to_string(), name: name.clone(), why };
         if !storages.contains_key(&r.storage_key) {
             let data = entry(&format!("{prefix}data/{}", r.storage_key))?;
             storages.insert(r.storage_key.clone(), data);
@@ -78,27 +65,17 @@ pub(super) fn read(
         let start = r.offset * size;
         let end = start + numel * size;
         let bytes = storage.get(start..end).ok_or_else(|| {
-            err(format!(
-                "storage '{}' holds {} bytes, the tensor needs {start}..{end}",
-                r.storage_key,
-                storage.len()
-            ))
+            err(format!("storage '{}' holds {} bytes, the tensor needs {start}..{end}", r.storage_key, storage.len()))
         })?;
         let values: Vec<f32> = match r.dtype {
             StorageDtype::F32 => decode::f32_le(bytes),
             StorageDtype::Bf16 => decode::bf16_le(bytes),
             StorageDtype::F16 => decode::f16_le(bytes),
             StorageDtype::F64 | StorageDtype::I64 => {
-                return Err(err(format!(
-                    "dtype {:?}: weights must be float32, bfloat16 or float16",
-                    r.dtype
-                )));
+                return Err(err(format!("dtype {:?}: weights must be float32, bfloat16 or float16", r.dtype)));
             }
         };
-        out.insert(
-            name.clone(),
-            Tensor::new(r.size.clone(), values).map_err(|e| err(e.to_string()))?,
-        );
+        out.insert(name.clone(), Tensor::new(r.size.clone(), values).map_err(|e| err(e.to_string()))?);
     }
     Ok(out)
 }

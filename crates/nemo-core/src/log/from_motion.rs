@@ -29,8 +29,5 @@ pub fn log_from_motion(
         Scenario::Mc => "mc",
         Scenario::Ht => "ht",
     };
-    TrackingLog {
-        header: LogHeader::new(source, Some(f64::from(motion.fps)), Some(scenario)),
-        frames,
-    }
+    TrackingLog { header: LogHeader::new(source, Some(f64::from(motion.fps)), Some(scenario)), frames }
 }

@@ -48,27 +48,15 @@ impl TrackingLog {
     /// Mean frame rate from the timestamps.
     pub fn mean_rate_hz(&self) -> f64 {
         let d = self.duration_s();
-        if d > 0.0 {
-            (self.frames.len() - 1) as f64 / d
-        } else {
-            0.0
-        }
+        if d > 0.0 { (self.frames.len() - 1) as f64 / d } else { 0.0 }
     }
 
     /// Fraction of frames with the left and right hand tracked.
     pub fn tracked_fraction(&self) -> [f64; 2] {
         let n = self.frames.len().max(1) as f64;
         [
-            self.frames
-                .iter()
-                .filter(|f| f.hmd.left_hand.is_some())
-                .count() as f64
-                / n,
-            self.frames
-                .iter()
-                .filter(|f| f.hmd.right_hand.is_some())
-                .count() as f64
-                / n,
+            self.frames.iter().filter(|f| f.hmd.left_hand.is_some()).count() as f64 / n,
+            self.frames.iter().filter(|f| f.hmd.right_hand.is_some()).count() as f64 / n,
         ]
     }
 

@@ -65,9 +65,7 @@ mod tests {
         let right = to_canonical(Tracked::RightWrist, xr);
         assert!((left * Vec3::X).abs_diff_eq(fingers, 1e-5));
         assert!((right * -Vec3::X).abs_diff_eq(fingers, 1e-5));
-        assert!(
-            (left * Vec3::Y).abs_diff_eq(back, 1e-5) && (right * Vec3::Y).abs_diff_eq(back, 1e-5)
-        );
+        assert!((left * Vec3::Y).abs_diff_eq(back, 1e-5) && (right * Vec3::Y).abs_diff_eq(back, 1e-5));
     }
 
     #[test]

@@ -4,9 +4,7 @@ use std::path::Path;
 
 use glam::{DQuat, DVec3, Quat, Vec3};
 
-use super::format::{
-    FORMAT_NAME, FORMAT_VERSION, FrameRecord, GroundTruthRecord, LogHeader, PoseRecord,
-};
+use super::format::{FORMAT_NAME, FORMAT_VERSION, FrameRecord, GroundTruthRecord, LogHeader, PoseRecord};
 use super::openxr::{Tracked, to_canonical};
 use super::{LogFrame, TrackingLog};
 use crate::headset::{HmdFrame, Pose6};
@@ -47,23 +45,13 @@ pub fn parse_log(text: &str, origin: &str) -> Result<TrackingLog, LogError> {
         field: field.map(str::to_string),
         message,
     };
-    let lines: Vec<(usize, &str)> = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l))
-        .filter(|(_, l)| !l.trim().is_empty())
-        .collect();
+    let lines: Vec<(usize, &str)> =
+        text.lines().enumerate().map(|(i, l)| (i + 1, l)).filter(|(_, l)| !l.trim().is_empty()).collect();
     let last_line_unterminated = !text.is_empty() && !text.ends_with('\n');
     let last_number = lines.last().map(|(n, _)| *n);
     let parse_error = |n: usize, e: String| {
         if last_line_unterminated && Some(n) == last_number {
-            err(
-                n,
-                None,
-                format!(
-                    "truncated last line (no newline at the end, and not a complete record: {e})"
-                ),
-            )
+            err(n, None, format!("truncated last line (no newline at the end, and not a complete record: {e})"))
         } else {
             err(n, None, e)
         }
@@ -91,21 +79,14 @@ pub fn parse_log(text: &str, origin: &str) -> Result<TrackingLog, LogError> {
             return Err(err(
                 n,
                 Some("t"),
-                format!(
-                    "time goes backwards or stands still: {} s after {} s",
-                    record.t, prev
-                ),
+                format!("time goes backwards or stands still: {} s after {} s", record.t, prev),
             ));
         }
         previous_t = Some(record.t);
         frames.push(frame(&record).map_err(|(field, e)| err(n, Some(&field), e))?);
     }
     if frames.is_empty() {
-        return Err(err(
-            header_line,
-            None,
-            "the log has a header but no frames".into(),
-        ));
+        return Err(err(header_line, None, "the log has a header but no frames".into()));
     }
     Ok(TrackingLog { header, frames })
 }
@@ -124,11 +105,7 @@ fn from_json<T: serde::de::DeserializeOwned>(line: &str) -> Result<T, (Option<St
         let path = e.path().to_string();
         let inner = e.into_inner();
         let message = format!("{inner}{}", hint(&inner));
-        if path == "." || inner.is_syntax() || inner.is_eof() {
-            (None, message)
-        } else {
-            (Some(path), message)
-        }
+        if path == "." || inner.is_syntax() || inner.is_eof() { (None, message) } else { (Some(path), message) }
     })?;
     de.end().map_err(|e| (None, format!("{e}{}", hint(&e))))?;
     Ok(value)
@@ -136,28 +113,19 @@ fn from_json<T: serde::de::DeserializeOwned>(line: &str) -> Result<T, (Option<St
 
 fn check_header(h: &LogHeader) -> Result<(), (&'static str, String)> {
     if h.format != FORMAT_NAME {
-        return Err((
-            "format",
-            format!("expected \"{FORMAT_NAME}\", found \"{}\"", h.format),
-        ));
+        return Err(("format", format!("expected \"{FORMAT_NAME}\", found \"{}\"", h.format)));
     }
     if h.version != FORMAT_VERSION {
         return Err((
             "version",
-            format!(
-                "this reader knows version {FORMAT_VERSION}, the file is version {}",
-                h.version
-            ),
+            format!("this reader knows version {FORMAT_VERSION}, the file is version {}", h.version),
         ));
     }
     if h.units != "m" {
         return Err(("units", format!("expected \"m\", found \"{}\"", h.units)));
     }
     if h.frame != "openxr-stage" {
-        return Err((
-            "frame",
-            format!("expected \"openxr-stage\", found \"{}\"", h.frame),
-        ));
+        return Err(("frame", format!("expected \"openxr-stage\", found \"{}\"", h.frame)));
     }
     if let Some(fps) = h.fps
         && !(fps > 0.0 && fps.is_finite())
@@ -168,10 +136,7 @@ fn check_header(h: &LogHeader) -> Result<(), (&'static str, String)> {
         && s != "mc"
         && s != "ht"
     {
-        return Err((
-            "scenario",
-            format!("expected \"mc\" or \"ht\", found \"{s}\""),
-        ));
+        return Err(("scenario", format!("expected \"mc\" or \"ht\", found \"{s}\"")));
     }
     Ok(())
 }
@@ -191,10 +156,7 @@ fn unit_quat(q: [f64; 4], field: &str) -> Result<Quat, (String, String)> {
 fn position(p: [f64; 3], field: &str) -> Result<Vec3, (String, String)> {
     let v = DVec3::from_array(p);
     if !v.is_finite() || v.abs().max_element() > 1e4 {
-        return Err((
-            field.to_string(),
-            format!("position {p:?} is not a finite stage position in metres"),
-        ));
+        return Err((field.to_string(), format!("position {p:?} is not a finite stage position in metres")));
     }
     Ok(v.as_vec3())
 }
@@ -210,20 +172,14 @@ fn ground_truth(g: &GroundTruthRecord) -> Result<Pose, (String, String)> {
     if g.rotations.len() != JOINT_COUNT {
         return Err((
             "gt.rotations".into(),
-            format!(
-                "expected {JOINT_COUNT} NeMo-22 local rotations, found {}",
-                g.rotations.len()
-            ),
+            format!("expected {JOINT_COUNT} NeMo-22 local rotations, found {}", g.rotations.len()),
         ));
     }
     let mut local_rotations = [Quat::IDENTITY; JOINT_COUNT];
     for (j, q) in g.rotations.iter().enumerate() {
         local_rotations[j] = unit_quat(*q, &format!("gt.rotations[{j}]"))?;
     }
-    Ok(Pose {
-        local_rotations,
-        root_m: position(g.root, "gt.root")?,
-    })
+    Ok(Pose { local_rotations, root_m: position(g.root, "gt.root")? })
 }
 
 fn frame(r: &FrameRecord) -> Result<LogFrame, (String, String)> {
@@ -232,20 +188,8 @@ fn frame(r: &FrameRecord) -> Result<LogFrame, (String, String)> {
     }
     let hmd = HmdFrame {
         head: pose(&r.head, Tracked::Head, "head")?,
-        left_hand: r
-            .left
-            .as_ref()
-            .map(|p| pose(p, Tracked::LeftWrist, "left"))
-            .transpose()?,
-        right_hand: r
-            .right
-            .as_ref()
-            .map(|p| pose(p, Tracked::RightWrist, "right"))
-            .transpose()?,
+        left_hand: r.left.as_ref().map(|p| pose(p, Tracked::LeftWrist, "left")).transpose()?,
+        right_hand: r.right.as_ref().map(|p| pose(p, Tracked::RightWrist, "right")).transpose()?,
     };
-    Ok(LogFrame {
-        time_s: r.t,
-        hmd,
-        ground_truth: r.gt.as_ref().map(ground_truth).transpose()?,
-    })
+    Ok(LogFrame { time_s: r.t, hmd, ground_truth: r.gt.as_ref().map(ground_truth).transpose()? })
 }

@@ -8,10 +8,7 @@ use crate::headset::{HmdFrame, Pose6};
 use crate::motion::interpolate;
 
 fn lerp_pose(a: &Pose6, b: &Pose6, t: f32) -> Pose6 {
-    Pose6 {
-        rotation: a.rotation.slerp(b.rotation, t).normalize(),
-        position_m: a.position_m.lerp(b.position_m, t),
-    }
+    Pose6 { rotation: a.rotation.slerp(b.rotation, t).normalize(), position_m: a.position_m.lerp(b.position_m, t) }
 }
 
 fn both(a: Option<Pose6>, b: Option<Pose6>, t: f32) -> Option<Pose6> {
@@ -50,11 +47,7 @@ pub fn resample(log: &TrackingLog, rate_hz: f64) -> TrackingLog {
             (Some(ga), Some(gb)) => Some(interpolate(ga, gb, w)),
             _ => None,
         };
-        frames.push(LogFrame {
-            time_s: t,
-            hmd,
-            ground_truth,
-        });
+        frames.push(LogFrame { time_s: t, hmd, ground_truth });
     }
     let mut header = log.header.clone();
     header.fps = Some(rate_hz);

@@ -26,17 +26,8 @@ fn pose_at(t: f64) -> Pose {
 
 fn log_at_times(times: &[f64], scenario: Scenario) -> TrackingLog {
     let skeleton = Skeleton::neutral();
-    let motion = Motion {
-        fps: 60.0,
-        poses: times.iter().map(|t| pose_at(*t)).collect(),
-    };
-    let mut log = log_from_motion(
-        &motion,
-        &skeleton,
-        &Frustum::default(),
-        scenario,
-        "synthetic",
-    );
+    let motion = Motion { fps: 60.0, poses: times.iter().map(|t| pose_at(*t)).collect() };
+    let mut log = log_from_motion(&motion, &skeleton, &Frustum::default(), scenario, "synthetic");
     for (f, t) in log.frames.iter_mut().zip(times) {
         f.time_s = *t;
     }
@@ -48,21 +39,14 @@ fn valid_text() -> String {
 }
 
 fn with_line(text: &str, n: usize, f: impl Fn(&str) -> String) -> String {
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| if i + 1 == n { f(l) } else { l.to_string() } + "\n")
-        .collect()
+    text.lines().enumerate().map(|(i, l)| if i + 1 == n { f(l) } else { l.to_string() } + "\n").collect()
 }
 
 fn err(text: &str) -> LogError {
     match parse_log(text, "demo.nemolog") {
         Ok(_) => panic!("expected an error for:\n{text}"),
         Err(e) => {
-            assert!(
-                e.to_string()
-                    .starts_with(&format!("demo.nemolog:{}: ", e.line)),
-                "{e}"
-            );
+            assert!(e.to_string().starts_with(&format!("demo.nemolog:{}: ", e.line)), "{e}");
             e
         }
     }
@@ -75,17 +59,9 @@ fn write_then_read_gives_the_same_frames() {
     assert_eq!(back.header, log.header);
     assert_eq!(back.frames.len(), 3);
     for (a, b) in log.frames.iter().zip(&back.frames) {
-        assert!(
-            (a.time_s - b.time_s).abs() < 1e-9,
-            "timestamps are written to the nanosecond"
-        );
+        assert!((a.time_s - b.time_s).abs() < 1e-9, "timestamps are written to the nanosecond");
         assert!(a.hmd.head.rotation.dot(b.hmd.head.rotation).abs() > 1.0 - 1e-6);
-        assert!(
-            a.hmd
-                .head
-                .position_m
-                .abs_diff_eq(b.hmd.head.position_m, 1e-6)
-        );
+        assert!(a.hmd.head.position_m.abs_diff_eq(b.hmd.head.position_m, 1e-6));
         assert_eq!(a.hmd.left_hand.is_some(), b.hmd.left_hand.is_some());
         let (ga, gb) = (a.ground_truth.expect("gt"), b.ground_truth.expect("gt"));
         for (qa, qb) in ga.local_rotations.iter().zip(&gb.local_rotations) {
@@ -98,9 +74,7 @@ fn write_then_read_gives_the_same_frames() {
 #[test]
 fn resampling_from_72_90_and_120_hz_lands_on_the_60_hz_poses() {
     for rate in [72.0, 90.0, 120.0] {
-        let times: Vec<f64> = (0..=(2.0 * rate) as usize)
-            .map(|k| k as f64 / rate)
-            .collect();
+        let times: Vec<f64> = (0..=(2.0 * rate) as usize).map(|k| k as f64 / rate).collect();
         let r = resample(&log_at_times(&times, Scenario::Mc), 60.0);
         assert_eq!(r.frames.len(), 121, "{rate} Hz");
         check_against_truth(&r, rate);
@@ -110,9 +84,7 @@ fn resampling_from_72_90_and_120_hz_lands_on_the_60_hz_poses() {
 #[test]
 fn resampling_jittered_timestamps() {
     // 90 Hz with ±3 ms of jitter, deterministic.
-    let times: Vec<f64> = (0..180)
-        .map(|k| k as f64 / 90.0 + 0.003 * ((k * 7919 % 13) as f64 / 6.0 - 1.0))
-        .collect();
+    let times: Vec<f64> = (0..180).map(|k| k as f64 / 90.0 + 0.003 * ((k * 7919 % 13) as f64 / 6.0 - 1.0)).collect();
     let r = resample(&log_at_times(&times, Scenario::Mc), 60.0);
     assert!((r.frames[1].time_s - r.frames[0].time_s - 1.0 / 60.0).abs() < 1e-12);
     check_against_truth(&r, 90.0);
@@ -124,17 +96,9 @@ fn check_against_truth(r: &TrackingLog, rate: f64) {
         let want = crate::headset::hmd_frame_from_body(&pose_at(f.time_s).world(&skeleton));
         // Linear interpolation of a smooth motion sampled at `rate`: error ~ (dt)^2.
         let tol = 0.5 / (rate * rate) as f32 + 1e-5;
-        assert!(
-            f.hmd.head.position_m.distance(want.head.position_m) < tol,
-            "t = {} at {rate} Hz",
-            f.time_s
-        );
+        assert!(f.hmd.head.position_m.distance(want.head.position_m) < tol, "t = {} at {rate} Hz", f.time_s);
         let hand = f.hmd.left_hand.expect("MC: tracked");
-        assert!(
-            hand.position_m
-                .distance(want.left_hand.map_or(Vec3::ZERO, |h| h.position_m))
-                < 4.0 * tol
-        );
+        assert!(hand.position_m.distance(want.left_hand.map_or(Vec3::ZERO, |h| h.position_m)) < 4.0 * tol);
     }
 }
 
@@ -143,31 +107,19 @@ fn a_hand_missing_on_either_side_stays_missing_after_resampling() {
     let mut log = log_at_times(&[0.0, 0.05, 0.1], Scenario::Mc);
     log.frames[1].hmd.left_hand = None;
     let r = resample(&log, 60.0);
-    assert!(
-        r.frames
-            .iter()
-            .filter(|f| f.time_s > 0.0 && f.time_s < 0.1)
-            .all(|f| f.hmd.left_hand.is_none())
-    );
-    assert!(
-        r.frames[0].hmd.left_hand.is_none(),
-        "frame 0 interpolates toward a frame without the hand"
-    );
+    assert!(r.frames.iter().filter(|f| f.time_s > 0.0 && f.time_s < 0.1).all(|f| f.hmd.left_hand.is_none()));
+    assert!(r.frames[0].hmd.left_hand.is_none(), "frame 0 interpolates toward a frame without the hand");
 }
 
 #[test]
 fn malformed_json() {
-    let e = err(&with_line(&valid_text(), 3, |l| {
-        l[..l.len() / 2].to_string()
-    }));
+    let e = err(&with_line(&valid_text(), 3, |l| l[..l.len() / 2].to_string()));
     assert_eq!(e.line, 3);
 }
 
 #[test]
 fn nan_is_refused() {
-    let e = err(&with_line(&valid_text(), 2, |l| {
-        l.replacen("\"t\":0.0", "\"t\":NaN", 1)
-    }));
+    let e = err(&with_line(&valid_text(), 2, |l| l.replacen("\"t\":0.0", "\"t\":NaN", 1)));
     assert_eq!(e.line, 2);
     assert!(e.message.contains("NaN"), "{e}");
 }
@@ -209,9 +161,7 @@ fn non_unit_quaternion() {
 
 #[test]
 fn time_going_backwards() {
-    let text = with_line(&valid_text(), 4, |l| {
-        l.replacen("\"t\":0.2", "\"t\":0.05", 1)
-    });
+    let text = with_line(&valid_text(), 4, |l| l.replacen("\"t\":0.2", "\"t\":0.05", 1));
     let e = err(&text);
     assert_eq!((e.line, e.field.as_deref()), (4, Some("t")));
     assert!(e.message.contains("backwards"), "{e}");
@@ -244,9 +194,7 @@ fn wrong_type_names_the_field() {
 
 #[test]
 fn unknown_field() {
-    let e = err(&with_line(&valid_text(), 2, |l| {
-        l.replacen("\"left\"", "\"lft\"", 1)
-    }));
+    let e = err(&with_line(&valid_text(), 2, |l| l.replacen("\"left\"", "\"lft\"", 1)));
     assert_eq!(e.line, 2);
     assert!(e.message.contains("unknown field `lft`"), "{e}");
 }
@@ -262,11 +210,7 @@ fn empty_file() {
 
 #[test]
 fn header_only() {
-    let text: String = valid_text()
-        .lines()
-        .take(1)
-        .map(|l| l.to_string() + "\n")
-        .collect();
+    let text: String = valid_text().lines().take(1).map(|l| l.to_string() + "\n").collect();
     let e = err(&text);
     assert_eq!(e.line, 1);
     assert!(e.message.contains("no frames"));
@@ -274,13 +218,9 @@ fn header_only() {
 
 #[test]
 fn wrong_format_and_version() {
-    let e = err(&with_line(&valid_text(), 1, |l| {
-        l.replacen("\"nemolog\"", "\"otherlog\"", 1)
-    }));
+    let e = err(&with_line(&valid_text(), 1, |l| l.replacen("\"nemolog\"", "\"otherlog\"", 1)));
     assert_eq!((e.line, e.field.as_deref()), (1, Some("format")));
-    let e = err(&with_line(&valid_text(), 1, |l| {
-        l.replacen("\"version\":1", "\"version\":7", 1)
-    }));
+    let e = err(&with_line(&valid_text(), 1, |l| l.replacen("\"version\":1", "\"version\":7", 1)));
     assert_eq!((e.line, e.field.as_deref()), (1, Some("version")));
 }
 
@@ -310,9 +250,5 @@ fn ground_truth_with_the_wrong_joint_count() {
 #[test]
 fn unreadable_file() {
     let e = read_log(std::path::Path::new("/nonexistent/x.nemolog")).expect_err("missing");
-    assert!(
-        e.to_string()
-            .starts_with("/nonexistent/x.nemolog:0: cannot read file"),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("/nonexistent/x.nemolog:0: cannot read file"), "{e}");
 }

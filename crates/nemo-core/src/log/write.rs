@@ -25,26 +25,15 @@ fn p(v: Vec3) -> [f64; 3] {
 }
 
 fn pose(pose: &Pose6, which: Tracked) -> PoseRecord {
-    PoseRecord {
-        p: p(pose.position_m),
-        q: q(to_openxr(which, pose.rotation)),
-    }
+    PoseRecord { p: p(pose.position_m), q: q(to_openxr(which, pose.rotation)) }
 }
 
 fn record(f: &LogFrame) -> FrameRecord {
     FrameRecord {
         t: (f.time_s * 1e9).round() / 1e9,
         head: pose(&f.hmd.head, Tracked::Head),
-        left: f
-            .hmd
-            .left_hand
-            .as_ref()
-            .map(|h| pose(h, Tracked::LeftWrist)),
-        right: f
-            .hmd
-            .right_hand
-            .as_ref()
-            .map(|h| pose(h, Tracked::RightWrist)),
+        left: f.hmd.left_hand.as_ref().map(|h| pose(h, Tracked::LeftWrist)),
+        right: f.hmd.right_hand.as_ref().map(|h| pose(h, Tracked::RightWrist)),
         gt: f.ground_truth.as_ref().map(|g| GroundTruthRecord {
             root: p(g.root_m),
             rotations: g.local_rotations.iter().map(|r| q(*r)).collect(),
@@ -53,11 +42,8 @@ fn record(f: &LogFrame) -> FrameRecord {
 }
 
 fn lines(header: &LogHeader, frames: &[LogFrame]) -> impl Iterator<Item = String> {
-    std::iter::once(serde_json::to_string(header).unwrap_or_default()).chain(
-        frames
-            .iter()
-            .map(|f| serde_json::to_string(&record(f)).unwrap_or_default()),
-    )
+    std::iter::once(serde_json::to_string(header).unwrap_or_default())
+        .chain(frames.iter().map(|f| serde_json::to_string(&record(f)).unwrap_or_default()))
 }
 
 /// The log as `.nemolog` text (one JSON object per line, newline-terminated).

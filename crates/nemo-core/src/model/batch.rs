@@ -57,13 +57,7 @@ impl<'m> SessionBatch<'m> {
             streams: vec![stream; streams],
             encoded: vec![[0.0; 90]; streams],
             observed: vec![[false; 2]; streams],
-            headings: vec![
-                Pose6 {
-                    rotation: Quat::IDENTITY,
-                    position_m: Vec3::ZERO
-                };
-                streams
-            ],
+            headings: vec![Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; streams],
             outputs: vec![NetworkOutput::default(); streams],
         }
     }
@@ -85,10 +79,8 @@ impl<'m> SessionBatch<'m> {
         let n = self.streams.len();
         if threads > 1 && n >= STREAMS_PER_THREAD_TO_SPLIT * threads {
             let chunk = n.div_ceil(threads);
-            self.parts = (0..n)
-                .step_by(chunk)
-                .map(|start| Engine::new(self.model, self.path, chunk.min(n - start)))
-                .collect();
+            self.parts =
+                (0..n).step_by(chunk).map(|start| Engine::new(self.model, self.path, chunk.min(n - start))).collect();
             self.pool = thread_pool(threads)?;
         } else {
             let mut engine = Engine::new(self.model, self.path, n);
@@ -125,21 +117,9 @@ impl<'m> SessionBatch<'m> {
             self.headings[i] = heading;
         }
         let chunk = self.chunk();
-        run(
-            &mut self.parts,
-            self.pool.as_deref(),
-            chunk,
-            &self.encoded,
-            &self.observed,
-            &mut self.outputs,
-        );
+        run(&mut self.parts, self.pool.as_deref(), chunk, &self.encoded, &self.observed, &mut self.outputs);
         for (i, stream) in self.streams.iter().enumerate() {
-            self.poses[i] = body_pose_from_output(
-                &self.outputs[i],
-                &self.headings[i],
-                &stream.skeleton,
-                stream.scale,
-            );
+            self.poses[i] = body_pose_from_output(&self.outputs[i], &self.headings[i], &stream.skeleton, stream.scale);
         }
         Ok(&self.poses)
     }
@@ -153,14 +133,7 @@ impl<'m> SessionBatch<'m> {
         self.check(features.len())?;
         self.check(observed.len())?;
         let chunk = self.chunk();
-        run(
-            &mut self.parts,
-            self.pool.as_deref(),
-            chunk,
-            features,
-            observed,
-            &mut self.outputs,
-        );
+        run(&mut self.parts, self.pool.as_deref(), chunk, features, observed, &mut self.outputs);
         Ok(&self.outputs)
     }
 
@@ -170,14 +143,7 @@ impl<'m> SessionBatch<'m> {
     }
 
     fn check(&self, given: usize) -> Result<(), BatchSizeError> {
-        if given == self.streams.len() {
-            Ok(())
-        } else {
-            Err(BatchSizeError {
-                streams: self.streams.len(),
-                given,
-            })
-        }
+        if given == self.streams.len() { Ok(()) } else { Err(BatchSizeError { streams: self.streams.len(), given }) }
     }
 }
 
@@ -202,10 +168,7 @@ fn run(
             });
         }
         None => {
-            for (p, (f, o)) in parts
-                .iter_mut()
-                .zip(features.chunks(chunk).zip(observed.chunks(chunk)))
-            {
+            for (p, (f, o)) in parts.iter_mut().zip(features.chunks(chunk).zip(observed.chunks(chunk))) {
                 p.run(f, o, None);
             }
         }

@@ -42,9 +42,7 @@ impl Stream {
         self.height = height;
         self.estimate_frames = 0;
         self.set_scale(match height {
-            UserHeight::Given(h) if h.is_finite() && h > 0.5 && h < 2.6 => {
-                h / self.neutral.height_m()
-            }
+            UserHeight::Given(h) if h.is_finite() && h > 0.5 && h < 2.6 => h / self.neutral.height_m(),
             _ => 1.0,
         });
     }
@@ -78,10 +76,7 @@ impl Stream {
         // The signal onto the canonical body: positions scale about the stage origin (the
         // heading frame removes where on the floor the user stands; height is from the floor).
         let inv = 1.0 / self.scale;
-        let scaled = |p: Pose6| Pose6 {
-            rotation: p.rotation,
-            position_m: p.position_m * inv,
-        };
+        let scaled = |p: Pose6| Pose6 { rotation: p.rotation, position_m: p.position_m * inv };
         let canonical = HmdFrame {
             head: scaled(frame.head),
             left_hand: frame.left_hand.map(scaled),
@@ -89,28 +84,15 @@ impl Stream {
         };
         let encoded = self.encoder.encode(&canonical);
         // Back onto the user: positions scale with the body.
-        let heading = Pose6 {
-            rotation: encoded.heading.rotation,
-            position_m: encoded.heading.position_m * self.scale,
-        };
+        let heading = Pose6 { rotation: encoded.heading.rotation, position_m: encoded.heading.position_m * self.scale };
         (encoded, heading)
     }
 }
 
 /// A pool of `threads` threads to run frames in; none for one thread (frames then run on the
 /// caller's thread).
-pub(crate) fn thread_pool(
-    threads: usize,
-) -> Result<Option<Arc<rayon::ThreadPool>>, rayon::ThreadPoolBuildError> {
-    Ok(if threads > 1 {
-        Some(Arc::new(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()?,
-        ))
-    } else {
-        None
-    })
+pub(crate) fn thread_pool(threads: usize) -> Result<Option<Arc<rayon::ThreadPool>>, rayon::ThreadPoolBuildError> {
+    Ok(if threads > 1 { Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)) } else { None })
 }
 
 /// The network side of one or many streams: weights, kernels, threads, state, buffers.
@@ -136,29 +118,14 @@ impl<'m> Engine<'m> {
         }
     }
 
-    pub(crate) fn set_threads(
-        &mut self,
-        threads: usize,
-    ) -> Result<(), rayon::ThreadPoolBuildError> {
+    pub(crate) fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
         self.pool = thread_pool(threads)?;
         self.compute = Compute::new(self.compute.path, threads);
         Ok(())
     }
 
-    pub(crate) fn run(
-        &mut self,
-        features: &[[f32; 90]],
-        observed: &[[bool; 2]],
-        trace: Option<&mut Trace>,
-    ) {
-        let Self {
-            model,
-            compute,
-            pool,
-            state,
-            scratch,
-            outputs,
-        } = self;
+    pub(crate) fn run(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]], trace: Option<&mut Trace>) {
+        let Self { model, compute, pool, state, scratch, outputs } = self;
         let go = || model.step_batch(compute, features, observed, state, scratch, outputs, trace);
         match pool {
             Some(p) => p.install(go),

@@ -10,9 +10,7 @@ mod session;
 
 pub use batch::{BatchSizeError, SessionBatch};
 pub use network::{HmdNemo, LoadError, NetworkOutput, Trace};
-pub use session::{
-    BodyPose, HEIGHT_ESTIMATE_FRAMES, Session, UserHeight, body_pose_from_output, run_log,
-};
+pub use session::{BodyPose, HEIGHT_ESTIMATE_FRAMES, Session, UserHeight, body_pose_from_output, run_log};
 
 /// Architecture constants (the Python model's `model.py`).
 pub const INPUTS: usize = 5;

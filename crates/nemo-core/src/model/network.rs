@@ -5,13 +5,11 @@
 
 use std::path::Path;
 
-use super::{
-    EMBED, ENCODER_LAYERS, FEATURES, FEED_FORWARD, FORECAST, HEADS, HIDDEN, INPUTS, OUTPUT,
-};
+use super::{EMBED, ENCODER_LAYERS, FEATURES, FEED_FORWARD, FORECAST, HEADS, HIDDEN, INPUTS, OUTPUT};
 use crate::checkpoint::{CheckpointError, load_weights};
 use crate::nn::{
-    EncoderLayer, EncoderScratch, GruCell, GruScratch, LEAKY_RELU_SLOPE, Linear, Scope,
-    WeightError, WeightStore, leaky_relu_in_place,
+    EncoderLayer, EncoderScratch, GruCell, GruScratch, LEAKY_RELU_SLOPE, Linear, Scope, WeightError, WeightStore,
+    leaky_relu_in_place,
 };
 use crate::tensor::compute::Compute;
 use crate::tensor::math::tanh;
@@ -66,11 +64,7 @@ pub(crate) struct BatchState {
 
 impl BatchState {
     pub(crate) fn new(n: usize) -> Self {
-        Self {
-            started: vec![false; n],
-            hidden: vec![0.0; INPUTS * n * HIDDEN],
-            pending: vec![0.0; 2 * n * EMBED],
-        }
+        Self { started: vec![false; n], hidden: vec![0.0; INPUTS * n * HIDDEN], pending: vec![0.0; 2 * n * EMBED] }
     }
 
     pub(crate) fn streams(&self) -> usize {
@@ -95,10 +89,7 @@ pub struct NetworkOutput {
 
 impl Default for NetworkOutput {
     fn default() -> Self {
-        Self {
-            pose: [0.0; OUTPUT],
-            forecast: [[0.0; FORECAST]; 2],
-        }
+        Self { pose: [0.0; OUTPUT], forecast: [[0.0; FORECAST]; 2] }
     }
 }
 
@@ -174,13 +165,7 @@ impl HmdNemo {
         let embed = (0..INPUTS)
             .map(|i| {
                 let s = root.pp("embed").pp(i);
-                std::array::from_fn(|g| {
-                    Linear::load(
-                        &s.pp(GROUP_NAMES[g]),
-                        GROUPS[g].1 - GROUPS[g].0,
-                        GROUP_WIDTH,
-                    )
-                })
+                std::array::from_fn(|g| Linear::load(&s.pp(GROUP_NAMES[g]), GROUPS[g].1 - GROUPS[g].0, GROUP_WIDTH))
             })
             .collect();
         let tamt = (0..2)
@@ -198,21 +183,10 @@ impl HmdNemo {
             .collect();
         Self {
             embed,
-            init_hidden: (0..INPUTS)
-                .map(|i| Linear::load(&root.pp("init_hidden").pp(i), EMBED, HIDDEN))
-                .collect(),
-            gru: (0..INPUTS)
-                .map(|i| GruCell::load(&root.pp("gru").pp(i), EMBED, HIDDEN))
-                .collect(),
+            init_hidden: (0..INPUTS).map(|i| Linear::load(&root.pp("init_hidden").pp(i), EMBED, HIDDEN)).collect(),
+            gru: (0..INPUTS).map(|i| GruCell::load(&root.pp("gru").pp(i), EMBED, HIDDEN)).collect(),
             encoder: (0..ENCODER_LAYERS)
-                .map(|l| {
-                    EncoderLayer::load(
-                        &root.pp("encoder.layers").pp(l),
-                        HIDDEN,
-                        HEADS,
-                        FEED_FORWARD,
-                    )
-                })
+                .map(|l| EncoderLayer::load(&root.pp("encoder.layers").pp(l), HIDDEN, HEADS, FEED_FORWARD))
                 .collect(),
             tamt,
             decoder0: Linear::load(&root.pp("decoder.0"), INPUTS * HIDDEN, 512),
@@ -222,17 +196,9 @@ impl HmdNemo {
 
     /// Bytes of weights one frame reads.
     pub fn weight_bytes(&self) -> usize {
-        self.embed
-            .iter()
-            .flatten()
-            .map(Linear::weight_bytes)
-            .sum::<usize>()
+        self.embed.iter().flatten().map(Linear::weight_bytes).sum::<usize>()
             + self.gru.iter().map(GruCell::weight_bytes).sum::<usize>()
-            + self
-                .encoder
-                .iter()
-                .map(EncoderLayer::weight_bytes)
-                .sum::<usize>()
+            + self.encoder.iter().map(EncoderLayer::weight_bytes).sum::<usize>()
             + self
                 .tamt
                 .iter()
@@ -253,11 +219,7 @@ impl HmdNemo {
     pub fn to_bf16(&self) -> Self {
         let bf = |l: &Linear| l.to_bf16();
         Self {
-            embed: self
-                .embed
-                .iter()
-                .map(|g| std::array::from_fn(|k| bf(&g[k])))
-                .collect(),
+            embed: self.embed.iter().map(|g| std::array::from_fn(|k| bf(&g[k]))).collect(),
             init_hidden: self.init_hidden.iter().map(bf).collect(),
             gru: self.gru.iter().map(GruCell::to_bf16).collect(),
             encoder: self.encoder.iter().map(EncoderLayer::to_bf16).collect(),
@@ -294,17 +256,13 @@ impl HmdNemo {
         mut trace: Option<&mut Trace>,
     ) {
         let n = state.streams();
-        assert!(
-            features.len() == n && observed.len() == n && out.len() == n,
-            "step_batch: {n} streams"
-        );
+        assert!(features.len() == n && observed.len() == n && out.len() == n, "step_batch: {n} streams");
         // Embedding: four Linear + LeakyReLU per input, concatenated to 128, every stream at once.
         for (i, groups) in self.embed.iter().enumerate() {
             for (g, ((lo, hi), linear)) in GROUPS.iter().zip(groups).enumerate() {
                 let width = hi - lo;
                 for (b, f) in features.iter().enumerate() {
-                    s.group_in[b * width..][..width]
-                        .copy_from_slice(&f[i * FEATURES + lo..i * FEATURES + hi]);
+                    s.group_in[b * width..][..width].copy_from_slice(&f[i * FEATURES + lo..i * FEATURES + hi]);
                 }
                 let y = &mut s.group_out[..n * GROUP_WIDTH];
                 linear.forward_tokens(c, &s.group_in[..n * width], n, y);
@@ -346,13 +304,7 @@ impl HmdNemo {
         }
         for (i, cell) in self.gru.iter().enumerate() {
             let x = &s.x[i * n * EMBED..][..n * EMBED];
-            cell.step(
-                c,
-                x,
-                &mut state.hidden[i * n * HIDDEN..][..n * HIDDEN],
-                n,
-                &mut s.gru,
-            );
+            cell.step(c, x, &mut state.hidden[i * n * HIDDEN..][..n * HIDDEN], n, &mut s.gru);
         }
         // Tokens [n, 5, 256] from the input-major hidden states.
         for b in 0..n {
@@ -373,12 +325,10 @@ impl HmdNemo {
             for b in 0..n {
                 let tok = &s.tokens[b * INPUTS * HIDDEN..][..INPUTS * HIDDEN];
                 s.wide2[b * 2 * HIDDEN..][..HIDDEN].copy_from_slice(&tok[..HIDDEN]);
-                s.wide2[b * 2 * HIDDEN + HIDDEN..][..HIDDEN]
-                    .copy_from_slice(&tok[hand * HIDDEN..][..HIDDEN]);
+                s.wide2[b * 2 * HIDDEN + HIDDEN..][..HIDDEN].copy_from_slice(&tok[hand * HIDDEN..][..HIDDEN]);
             }
             let base = &mut s.wide[..n * 256];
-            t.base0
-                .forward_tokens(c, &s.wide2[..n * 2 * HIDDEN], n, base);
+            t.base0.forward_tokens(c, &s.wide2[..n * 2 * HIDDEN], n, base);
             leaky_relu_in_place(base, LEAKY_RELU_SLOPE);
             let b2 = &mut s.wide3[..n * 256];
             t.base2.forward_tokens(c, base, n, b2);
@@ -389,8 +339,7 @@ impl HmdNemo {
             let f = &mut s.wide[..n * 256];
             t.forecaster0.forward_tokens(c, b2, n, f);
             leaky_relu_in_place(f, LEAKY_RELU_SLOPE);
-            t.forecaster2
-                .forward_tokens(c, f, n, &mut s.forecast[..n * FORECAST]);
+            t.forecaster2.forward_tokens(c, f, n, &mut s.forecast[..n * FORECAST]);
             for (b, o) in out.iter_mut().enumerate() {
                 o.forecast[k].copy_from_slice(&s.forecast[b * FORECAST..][..FORECAST]);
             }
@@ -398,8 +347,7 @@ impl HmdNemo {
         let d = &mut s.wide[..n * 512];
         self.decoder0.forward_tokens(c, &s.tokens, n, d);
         leaky_relu_in_place(d, LEAKY_RELU_SLOPE);
-        self.decoder2
-            .forward_tokens(c, d, n, &mut s.pose[..n * OUTPUT]);
+        self.decoder2.forward_tokens(c, d, n, &mut s.pose[..n * OUTPUT]);
         for (b, o) in out.iter_mut().enumerate() {
             o.pose.copy_from_slice(&s.pose[b * OUTPUT..][..OUTPUT]);
         }

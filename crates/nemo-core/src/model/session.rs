@@ -57,11 +57,7 @@ impl<'m> Session<'m> {
     /// A session on a given kernel path (tests compare paths; engines use `new`).
     pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
         let stream = Stream::new();
-        Self {
-            engine: Engine::new(model, path, 1),
-            pose: rest_pose(&stream.skeleton),
-            stream,
-        }
+        Self { engine: Engine::new(model, path, 1), pose: rest_pose(&stream.skeleton), stream }
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
@@ -89,14 +85,8 @@ impl<'m> Session<'m> {
     /// One 60 Hz frame of headset data → the body.
     pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
         let (encoded, heading) = self.stream.encode(frame);
-        self.engine
-            .run(&[encoded.features], &[encoded.observed], None);
-        self.pose = body_pose_from_output(
-            &self.engine.outputs[0],
-            &heading,
-            &self.stream.skeleton,
-            self.stream.scale,
-        );
+        self.engine.run(&[encoded.features], &[encoded.observed], None);
+        self.pose = body_pose_from_output(&self.engine.outputs[0], &heading, &self.stream.skeleton, self.stream.scale);
         &self.pose
     }
 
@@ -108,8 +98,7 @@ impl<'m> Session<'m> {
         observed: [bool; 2],
         trace: Option<&mut Trace>,
     ) -> &NetworkOutput {
-        self.engine
-            .run(std::slice::from_ref(features), &[observed], trace);
+        self.engine.run(std::slice::from_ref(features), &[observed], trace);
         &self.engine.outputs[0]
     }
 }
@@ -121,22 +110,14 @@ pub(crate) fn rest_pose(skeleton: &Skeleton) -> BodyPose {
         local_rotations: rest.local_rotations,
         root_m: rest.root_m,
         joints_m: skeleton.rest_positions_m(),
-        hand_forecasts: [Pose6 {
-            rotation: Quat::IDENTITY,
-            position_m: Vec3::ZERO,
-        }; 2],
+        hand_forecasts: [Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; 2],
     }
 }
 
 /// Network outputs (in the frame's heading frame, on the canonical body) → the body in the
 /// world, with the network's positions scaled by `scale` onto `skeleton` (1 for the
 /// canonical body).
-pub fn body_pose_from_output(
-    out: &NetworkOutput,
-    heading: &Pose6,
-    skeleton: &Skeleton,
-    scale: f32,
-) -> BodyPose {
+pub fn body_pose_from_output(out: &NetworkOutput, heading: &Pose6, skeleton: &Skeleton, scale: f32) -> BodyPose {
     let e = heading;
     let mut local_rotations = [Quat::IDENTITY; JOINT_COUNT];
     for (j, q) in local_rotations.iter_mut().enumerate() {
@@ -144,11 +125,7 @@ pub fn body_pose_from_output(
         *q = rot6d_to_quat(&r);
     }
     local_rotations[0] = (e.rotation * local_rotations[0]).normalize();
-    let root_h = Vec3::new(
-        out.pose[OUTPUT - 3],
-        out.pose[OUTPUT - 2],
-        out.pose[OUTPUT - 1],
-    ) * scale;
+    let root_h = Vec3::new(out.pose[OUTPUT - 3], out.pose[OUTPUT - 2], out.pose[OUTPUT - 1]) * scale;
     let root_m = e.rotation * root_h + e.position_m;
     let world = forward_kinematics(skeleton, &local_rotations, root_m);
     let hand_forecasts = std::array::from_fn(|k| {
@@ -159,21 +136,12 @@ pub fn body_pose_from_output(
             position_m: e.rotation * (Vec3::new(f[6], f[7], f[8]) * scale) + e.position_m,
         }
     });
-    BodyPose {
-        local_rotations,
-        root_m,
-        joints_m: world.map(|j| j.position_m),
-        hand_forecasts,
-    }
+    BodyPose { local_rotations, root_m, joints_m: world.map(|j| j.position_m), hand_forecasts }
 }
 
 /// A whole log through one session, offline: the body at every frame (the log resampled to
 /// 60 Hz first).
-pub fn run_log(
-    model: &HmdNemo,
-    log: &crate::log::TrackingLog,
-    height: UserHeight,
-) -> Vec<BodyPose> {
+pub fn run_log(model: &HmdNemo, log: &crate::log::TrackingLog, height: UserHeight) -> Vec<BodyPose> {
     let log = crate::log::resample(log, f64::from(crate::dataset::CANONICAL_FPS));
     let mut session = Session::new(model);
     session.set_user_height(height);

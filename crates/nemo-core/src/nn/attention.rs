@@ -24,25 +24,14 @@ pub struct AttentionScratch {
 
 impl AttentionScratch {
     pub fn new(sequences: usize, tokens: usize, d: usize) -> Self {
-        Self {
-            qkv: vec![0.0; sequences * tokens * 3 * d],
-            mixed: vec![0.0; sequences * tokens * d],
-        }
+        Self { qkv: vec![0.0; sequences * tokens * 3 * d], mixed: vec![0.0; sequences * tokens * d] }
     }
 }
 
 impl MultiheadAttention {
     pub fn load(scope: &Scope, d: usize, heads: usize) -> Self {
-        let in_proj = Linear::from_parts(
-            scope.get("in_proj_weight", &[3 * d, d]),
-            scope.get("in_proj_bias", &[3 * d]),
-        );
-        Self {
-            in_proj,
-            out_proj: Linear::load(&scope.pp("out_proj"), d, d),
-            heads,
-            d,
-        }
+        let in_proj = Linear::from_parts(scope.get("in_proj_weight", &[3 * d, d]), scope.get("in_proj_bias", &[3 * d]));
+        Self { in_proj, out_proj: Linear::load(&scope.pp("out_proj"), d, d), heads, d }
     }
 
     /// x [sequences, tokens, d] → y [sequences, tokens, d]; each sequence attends to itself.
@@ -57,13 +46,9 @@ impl MultiheadAttention {
     ) {
         let (d, hd) = (self.d, self.d / self.heads);
         let scale = 1.0 / (hd as f32).sqrt();
-        assert!(
-            tokens <= MAX_TOKENS,
-            "attention over {tokens} tokens (at most {MAX_TOKENS})"
-        );
+        assert!(tokens <= MAX_TOKENS, "attention over {tokens} tokens (at most {MAX_TOKENS})");
         let rows = sequences * tokens;
-        self.in_proj
-            .forward_tokens(c, x, rows, &mut s.qkv[..rows * 3 * d]);
+        self.in_proj.forward_tokens(c, x, rows, &mut s.qkv[..rows * 3 * d]);
         let (qkv, mixed) = (&s.qkv[..rows * 3 * d], &mut s.mixed[..rows * d]);
         let (path, heads) = (c.path, self.heads);
         if c.threads > 1 && sequences >= 4 {
@@ -75,17 +60,11 @@ impl MultiheadAttention {
         } else {
             attend_on(path, qkv, mixed, tokens, heads, d, scale);
         }
-        self.out_proj
-            .forward_tokens(c, &s.mixed[..rows * d], rows, y);
+        self.out_proj.forward_tokens(c, &s.mixed[..rows * d], rows, y);
     }
 
     pub fn to_bf16(&self) -> Self {
-        Self {
-            in_proj: self.in_proj.to_bf16(),
-            out_proj: self.out_proj.to_bf16(),
-            heads: self.heads,
-            d: self.d,
-        }
+        Self { in_proj: self.in_proj.to_bf16(), out_proj: self.out_proj.to_bf16(), heads: self.heads, d: self.d }
     }
 
     pub fn weight_bytes(&self) -> usize {

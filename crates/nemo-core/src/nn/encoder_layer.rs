@@ -55,15 +55,12 @@ impl EncoderLayer {
         let rows = sequences * tokens;
         let (d, ff) = (self.linear2.outputs(), self.linear1.outputs());
         let (branch, hidden) = (&mut s.branch[..rows * d], &mut s.hidden[..rows * ff]);
-        self.self_attn
-            .forward(c, x, sequences, tokens, branch, &mut s.attention);
-        add_in_place(x, branch);
-        self.norm1.forward_in_place(c, x);
+        self.self_attn.forward(c, x, sequences, tokens, branch, &mut s.attention);
+        self.norm1.forward_add_in_place(c, x, branch);
         self.linear1.forward_tokens(c, x, rows, hidden);
         relu_in_place(hidden);
         self.linear2.forward_tokens(c, hidden, rows, branch);
-        add_in_place(x, branch);
-        self.norm2.forward_in_place(c, x);
+        self.norm2.forward_add_in_place(c, x, branch);
     }
 
     pub fn to_bf16(&self) -> Self {
@@ -81,11 +78,5 @@ impl EncoderLayer {
             + self.linear1.weight_bytes()
             + self.linear2.weight_bytes()
             + 4 * 4 * self.linear2.outputs()
-    }
-}
-
-fn add_in_place(x: &mut [f32], y: &[f32]) {
-    for (a, b) in x.iter_mut().zip(y) {
-        *a += b;
     }
 }

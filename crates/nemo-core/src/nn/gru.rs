@@ -26,10 +26,7 @@ pub struct GruScratch {
 
 impl GruScratch {
     pub fn new(hidden: usize, batch: usize) -> Self {
-        Self {
-            gi: vec![0.0; batch * 3 * hidden],
-            gh: vec![0.0; batch * 3 * hidden],
-        }
+        Self { gi: vec![0.0; batch * 3 * hidden], gh: vec![0.0; batch * 3 * hidden] }
     }
 }
 
@@ -42,11 +39,7 @@ impl GruCell {
             let bias = scope.get(b, &[3 * hidden]);
             Linear::from_parts(weight, bias)
         };
-        Self {
-            ih: linear("weight_ih", "bias_ih", input),
-            hh: linear("weight_hh", "bias_hh", hidden),
-            hidden,
-        }
+        Self { ih: linear("weight_ih", "bias_ih", input), hh: linear("weight_hh", "bias_hh", hidden), hidden }
     }
 
     pub fn hidden(&self) -> usize {
@@ -70,19 +63,13 @@ impl GruCell {
                 .with_min_len(PARALLEL_ROWS / 2)
                 .for_each(gates);
         } else {
-            h.chunks_exact_mut(n)
-                .zip(gi.chunks_exact(3 * n).zip(gh.chunks_exact(3 * n)))
-                .for_each(gates);
+            h.chunks_exact_mut(n).zip(gi.chunks_exact(3 * n).zip(gh.chunks_exact(3 * n))).for_each(gates);
         }
     }
 
     /// The same cell with bf16 weights.
     pub fn to_bf16(&self) -> Self {
-        Self {
-            ih: self.ih.to_bf16(),
-            hh: self.hh.to_bf16(),
-            hidden: self.hidden,
-        }
+        Self { ih: self.ih.to_bf16(), hh: self.hh.to_bf16(), hidden: self.hidden }
     }
 
     pub fn weight_bytes(&self) -> usize {

@@ -15,10 +15,7 @@ pub struct Linear {
 impl Linear {
     /// `prefix.weight` [out, in] and `prefix.bias` [out].
     pub fn load(scope: &Scope, inputs: usize, outputs: usize) -> Self {
-        Self::from_parts(
-            scope.get("weight", &[outputs, inputs]),
-            scope.get("bias", &[outputs]),
-        )
+        Self::from_parts(scope.get("weight", &[outputs, inputs]), scope.get("bias", &[outputs]))
     }
 
     /// From tensors already checked to be [out, in] and [out] (GRUCell's gates reuse this;
@@ -28,16 +25,12 @@ impl Linear {
             [o, i] => (*o, *i),
             _ => (0, 0),
         };
-        Self {
-            packed: PackedMatrix::from_rows(weight.data(), bias.data(), outputs, inputs),
-        }
+        Self { packed: PackedMatrix::from_rows(weight.data(), bias.data(), outputs, inputs) }
     }
 
     /// The same layer with its weight rounded to bf16.
     pub fn to_bf16(&self) -> Self {
-        Self {
-            packed: self.packed.to_bf16(),
-        }
+        Self { packed: self.packed.to_bf16() }
     }
 
     pub fn inputs(&self) -> usize {

@@ -32,29 +32,17 @@ fn describe(
         s += &format!(
             "\n  missing ({}): {}",
             missing.len(),
-            missing
-                .iter()
-                .map(|(n, sh)| format!("{n} {sh:?}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            missing.iter().map(|(n, sh)| format!("{n} {sh:?}")).collect::<Vec<_>>().join(", ")
         );
     }
     if !unexpected.is_empty() {
-        s += &format!(
-            "\n  unexpected ({}): {}",
-            unexpected.len(),
-            unexpected.join(", ")
-        );
+        s += &format!("\n  unexpected ({}): {}", unexpected.len(), unexpected.join(", "));
     }
     if !misshaped.is_empty() {
         s += &format!(
             "\n  mis-shaped ({}): {}",
             misshaped.len(),
-            misshaped
-                .iter()
-                .map(|(n, e, f)| format!("{n} expected {e:?} found {f:?}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            misshaped.iter().map(|(n, e, f)| format!("{n} expected {e:?} found {f:?}")).collect::<Vec<_>>().join(", ")
         );
     }
     s
@@ -72,11 +60,7 @@ pub struct WeightStore {
 
 impl WeightStore {
     pub fn new(origin: impl Into<String>, tensors: BTreeMap<String, Tensor>) -> Self {
-        Self {
-            origin: origin.into(),
-            tensors,
-            ..Self::default()
-        }
+        Self { origin: origin.into(), tensors, ..Self::default() }
     }
 
     pub fn origin(&self) -> &str {
@@ -88,10 +72,7 @@ impl WeightStore {
     }
 
     pub fn root(&self) -> Scope<'_> {
-        Scope {
-            store: self,
-            prefix: String::new(),
-        }
+        Scope { store: self, prefix: String::new() }
     }
 
     fn take(&self, name: &str, shape: &[usize]) -> Tensor {
@@ -99,17 +80,11 @@ impl WeightStore {
         match self.tensors.get(name) {
             Some(t) if t.shape() == shape => t.clone(),
             Some(t) => {
-                self.misshaped.borrow_mut().push((
-                    name.to_string(),
-                    shape.to_vec(),
-                    t.shape().to_vec(),
-                ));
+                self.misshaped.borrow_mut().push((name.to_string(), shape.to_vec(), t.shape().to_vec()));
                 Tensor::zeros(shape)
             }
             None => {
-                self.missing
-                    .borrow_mut()
-                    .push((name.to_string(), shape.to_vec()));
+                self.missing.borrow_mut().push((name.to_string(), shape.to_vec()));
                 Tensor::zeros(shape)
             }
         }
@@ -118,25 +93,12 @@ impl WeightStore {
     /// Every problem met while building, and every tensor nobody asked for; `Ok` when none.
     pub fn finish(&self) -> Result<(), WeightError> {
         let used = self.used.borrow();
-        let unexpected: Vec<String> = self
-            .tensors
-            .keys()
-            .filter(|k| !used.contains(*k))
-            .cloned()
-            .collect();
-        let (missing, misshaped) = (
-            self.missing.borrow().clone(),
-            self.misshaped.borrow().clone(),
-        );
+        let unexpected: Vec<String> = self.tensors.keys().filter(|k| !used.contains(*k)).cloned().collect();
+        let (missing, misshaped) = (self.missing.borrow().clone(), self.misshaped.borrow().clone());
         if missing.is_empty() && unexpected.is_empty() && misshaped.is_empty() {
             Ok(())
         } else {
-            Err(WeightError {
-                origin: self.origin.clone(),
-                missing,
-                unexpected,
-                misshaped,
-            })
+            Err(WeightError { origin: self.origin.clone(), missing, unexpected, misshaped })
         }
     }
 }
@@ -151,15 +113,8 @@ pub struct Scope<'a> {
 impl<'a> Scope<'a> {
     /// The sub-scope `prefix.name` (candle's `pp`).
     pub fn pp(&self, name: impl std::fmt::Display) -> Scope<'a> {
-        let prefix = if self.prefix.is_empty() {
-            name.to_string()
-        } else {
-            format!("{}.{name}", self.prefix)
-        };
-        Scope {
-            store: self.store,
-            prefix,
-        }
+        let prefix = if self.prefix.is_empty() { name.to_string() } else { format!("{}.{name}", self.prefix) };
+        Scope { store: self.store, prefix }
     }
 
     /// The tensor `prefix.name`, which must have `shape` (recorded if not; zeros stand in).

@@ -27,17 +27,10 @@ use rig::{CANONICAL_AIM, canonical_reference_axis};
 /// Why a clip could not be retargeted.
 #[derive(Debug, thiserror::Error)]
 pub enum RetargetError {
-    #[error(
-        "{origin}: the hierarchy matches no known rig (joints: {joints}); known rigs: cmu, bandai-namco"
-    )]
+    #[error("{origin}: the hierarchy matches no known rig (joints: {joints}); known rigs: cmu, bandai-namco")]
     UnknownRig { origin: String, joints: String },
     #[error("{origin}: rig '{rig}': cannot calibrate joint '{joint}': {why}")]
-    Calibration {
-        origin: String,
-        rig: &'static str,
-        joint: &'static str,
-        why: String,
-    },
+    Calibration { origin: String, rig: &'static str, joint: &'static str, why: String },
     #[error("{origin}: the clip has no frames")]
     Empty { origin: String },
 }
@@ -62,10 +55,8 @@ pub struct Calibration {
 impl Calibration {
     pub fn new(bvh: &Bvh, skeleton: &Skeleton, origin: &str) -> Result<Self, RetargetError> {
         let names: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
-        let rig = rig::detect(&names).ok_or_else(|| RetargetError::UnknownRig {
-            origin: origin.to_string(),
-            joints: names.join(", "),
-        })?;
+        let rig = rig::detect(&names)
+            .ok_or_else(|| RetargetError::UnknownRig { origin: origin.to_string(), joints: names.join(", ") })?;
         let fail = |joint: usize, why: String| RetargetError::Calibration {
             origin: origin.to_string(),
             rig: rig.name,
@@ -84,14 +75,11 @@ impl Calibration {
             source_joint[j] = Some(s);
             let primary_source = match rig.aim[j] {
                 Target::Joint(n) => {
-                    zero[index(n).ok_or_else(|| fail(j, format!("no joint '{n}'")))?].position
-                        - zero[s].position
+                    zero[index(n).ok_or_else(|| fail(j, format!("no joint '{n}'")))?].position - zero[s].position
                 }
                 Target::EndSite(n) => {
                     let k = index(n).ok_or_else(|| fail(j, format!("no joint '{n}'")))?;
-                    let end = bvh.joints[k]
-                        .end_site
-                        .ok_or_else(|| fail(j, format!("joint '{n}' has no End Site")))?;
+                    let end = bvh.joints[k].end_site.ok_or_else(|| fail(j, format!("joint '{n}' has no End Site")))?;
                     zero[k].position + end - zero[s].position
                 }
                 Target::Incoming => bvh.joints[s].offset,
@@ -100,11 +88,8 @@ impl Calibration {
             // aligning that lean would pitch the gaze. Its frame is instead the rig's rest
             // frame with the head upright: world up in a world-aligned rig, the head bone
             // itself in Bandai Namco's.
-            let primary_source = if j == joint::HEAD && rig.rest == RestFrames::WorldAligned {
-                Vec3::Y
-            } else {
-                primary_source
-            };
+            let primary_source =
+                if j == joint::HEAD && rig.rest == RestFrames::WorldAligned { Vec3::Y } else { primary_source };
             let primary_canonical = match CANONICAL_AIM[j] {
                 Some(c) => rest[c] - rest[j],
                 None if j == joint::HEAD => Vec3::Y,
@@ -115,24 +100,22 @@ impl Calibration {
                 RestFrames::WorldAligned => reference_canonical,
                 RestFrames::LocalAxes(axes) => Vec3::from_array(axes[j]),
             };
-            let frame_source = frame_from_pair(primary_source, reference_source)
-                .ok_or_else(|| fail(j, format!("bone direction {primary_source} is zero or parallel to the reference axis {reference_source}")))?;
+            let frame_source = frame_from_pair(primary_source, reference_source).ok_or_else(|| {
+                fail(
+                    j,
+                    format!(
+                        "bone direction {primary_source} is zero or parallel to the reference axis {reference_source}"
+                    ),
+                )
+            })?;
             let frame_canonical = frame_from_pair(primary_canonical, reference_canonical)
-                .ok_or_else(|| {
-                    fail(
-                        j,
-                        "canonical bone parallel to its reference axis".to_string(),
-                    )
-                })?;
-            source_from_canonical[j] =
-                Quat::from_mat3(&(frame_source * frame_canonical.transpose())).normalize();
+                .ok_or_else(|| fail(j, "canonical bone parallel to its reference axis".to_string()))?;
+            source_from_canonical[j] = Quat::from_mat3(&(frame_source * frame_canonical.transpose())).normalize();
         }
 
         let leg = |hip: usize, knee: usize, ankle: usize| -> Result<f32, RetargetError> {
             let p = |c: usize| {
-                source_joint[c]
-                    .map(|s| zero[s].position)
-                    .ok_or_else(|| fail(c, "leg joint unmapped".into()))
+                source_joint[c].map(|s| zero[s].position).ok_or_else(|| fail(c, "leg joint unmapped".into()))
             };
             Ok((p(knee)? - p(hip)?).length() + (p(ankle)? - p(knee)?).length())
         };
@@ -142,20 +125,11 @@ impl Calibration {
         if source_leg <= 0.0 {
             return Err(fail(joint::LEFT_HIP, "legs of zero length".into()));
         }
-        let hips = match (
-            source_joint[joint::LEFT_HIP],
-            source_joint[joint::RIGHT_HIP],
-        ) {
+        let hips = match (source_joint[joint::LEFT_HIP], source_joint[joint::RIGHT_HIP]) {
             (Some(l), Some(r)) => (l, r),
             _ => return Err(fail(joint::LEFT_HIP, "hips unmapped".into())),
         };
-        Ok(Self {
-            rig,
-            source_joint,
-            source_from_canonical,
-            hips,
-            scale: skeleton.leg_length_m() / source_leg,
-        })
+        Ok(Self { rig, source_joint, source_from_canonical, hips, scale: skeleton.leg_length_m() / source_leg })
     }
 
     /// The canonical pose of one source frame.
@@ -171,13 +145,9 @@ impl Calibration {
         }
         let local_rotations = local_from_world_rotations(&canonical_world);
         let mid_hips_source = 0.5 * (world[self.hips.0].position + world[self.hips.1].position);
-        let rest_mid_hips =
-            0.5 * (skeleton.offsets_m[joint::LEFT_HIP] + skeleton.offsets_m[joint::RIGHT_HIP]);
+        let rest_mid_hips = 0.5 * (skeleton.offsets_m[joint::LEFT_HIP] + skeleton.offsets_m[joint::RIGHT_HIP]);
         let root_m = mid_hips_source * self.scale - canonical_world[joint::PELVIS] * rest_mid_hips;
-        Pose {
-            local_rotations,
-            root_m,
-        }
+        Pose { local_rotations, root_m }
     }
 
     /// World position [canonical m] of the source joint that drives canonical joint `j`,
@@ -207,9 +177,7 @@ impl Retargeted {
     /// World position [canonical m] the retargeted joint `j` should track, from the source's
     /// `world` at that frame: the source joint, scaled and floor-shifted like the root.
     pub fn source_position_m(&self, world: &[crate::bvh::BvhWorld], j: usize) -> Option<Vec3> {
-        self.calibration
-            .source_position_m(world, j)
-            .map(|p| p + Vec3::Y * self.floor_shift_m)
+        self.calibration.source_position_m(world, j).map(|p| p + Vec3::Y * self.floor_shift_m)
     }
 }
 
@@ -225,49 +193,24 @@ const FLOOR_PERCENTILE: f32 = 0.05;
 pub fn retarget(bvh: &Bvh, skeleton: &Skeleton, origin: &str) -> Result<Retargeted, RetargetError> {
     let calibration = Calibration::new(bvh, skeleton, origin)?;
     let skip = if calibration.rig.leading_reference_frame {
-        (0..bvh.frame_count())
-            .take_while(|&f| is_reference_frame(bvh, f))
-            .count()
+        (0..bvh.frame_count()).take_while(|&f| is_reference_frame(bvh, f)).count()
     } else {
         0
     };
     if bvh.frame_count() <= skip {
-        return Err(RetargetError::Empty {
-            origin: origin.to_string(),
-        });
+        return Err(RetargetError::Empty { origin: origin.to_string() });
     }
-    let mut poses: Vec<Pose> = (skip..bvh.frame_count())
-        .map(|f| calibration.pose(bvh, f, skeleton))
-        .collect();
-    let mut lowest: Vec<f32> = poses
-        .iter()
-        .map(|p| {
-            p.world(skeleton)
-                .iter()
-                .map(|j| j.position_m.y)
-                .fold(f32::INFINITY, f32::min)
-        })
-        .collect();
+    let mut poses: Vec<Pose> = (skip..bvh.frame_count()).map(|f| calibration.pose(bvh, f, skeleton)).collect();
+    let mut lowest: Vec<f32> =
+        poses.iter().map(|p| p.world(skeleton).iter().map(|j| j.position_m.y).fold(f32::INFINITY, f32::min)).collect();
     lowest.sort_by(f32::total_cmp);
     let floor = lowest[((lowest.len() - 1) as f32 * FLOOR_PERCENTILE).round() as usize];
-    let rest_lowest = skeleton
-        .rest_positions_m()
-        .iter()
-        .map(|p| p.y)
-        .fold(f32::INFINITY, f32::min);
+    let rest_lowest = skeleton.rest_positions_m().iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
     let floor_shift_m = rest_lowest - floor;
     for p in &mut poses {
         p.root_m.y += floor_shift_m;
     }
-    Ok(Retargeted {
-        motion: Motion {
-            fps: bvh.fps(),
-            poses,
-        },
-        calibration,
-        first_source_frame: skip,
-        floor_shift_m,
-    })
+    Ok(Retargeted { motion: Motion { fps: bvh.fps(), poses }, calibration, first_source_frame: skip, floor_shift_m })
 }
 
 /// Frame `frame` is a reference pose: the root's rotation channels are all exactly zero.
@@ -279,9 +222,7 @@ fn is_reference_frame(bvh: &Bvh, frame: usize) -> bool {
         .filter(|(_, c)| {
             matches!(
                 c,
-                crate::bvh::Channel::Xrotation
-                    | crate::bvh::Channel::Yrotation
-                    | crate::bvh::Channel::Zrotation
+                crate::bvh::Channel::Xrotation | crate::bvh::Channel::Yrotation | crate::bvh::Channel::Zrotation
             )
         })
         .all(|(k, _)| bvh.values[frame * bvh.channel_count + root.first_channel + k] == 0.0)

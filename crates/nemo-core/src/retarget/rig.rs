@@ -76,11 +76,7 @@ pub const CANONICAL_AIM: [Option<usize>; JOINT_COUNT] = [
 /// front) for every bone but those that themselves point forward (ankles, feet), which
 /// use +Y (up).
 pub fn canonical_reference_axis(joint: usize) -> Vec3 {
-    if matches!(joint, 7 | 8 | 10 | 11) {
-        Vec3::Y
-    } else {
-        Vec3::Z
-    }
+    if matches!(joint, 7 | 8 | 10 | 11) { Vec3::Y } else { Vec3::Z }
 }
 
 use Target::{EndSite, Incoming, Joint};
@@ -226,10 +222,7 @@ pub const BANDAI_REFERENCE_AXES: [[f32; 3]; JOINT_COUNT] = [
 /// The rig whose joint names this file's hierarchy carries.
 pub fn detect(joint_names: &[&str]) -> Option<&'static Rig> {
     [&CMU, &BANDAI_NAMCO].into_iter().find(|rig| {
-        rig.joints
-            .iter()
-            .flatten()
-            .all(|name| joint_names.contains(name))
+        rig.joints.iter().flatten().all(|name| joint_names.contains(name))
             && rig.aim.iter().all(|t| match t {
                 Joint(n) | EndSite(n) => joint_names.contains(n),
                 Incoming => true,

@@ -44,39 +44,17 @@ impl Compute {
     /// `threads` threads (at least 1) on `path`; the caller runs the work inside a rayon pool
     /// of that many threads (`Session::set_threads` does).
     pub fn new(path: Path, threads: usize) -> Self {
-        Self {
-            path,
-            threads: threads.max(1),
-        }
+        Self { path, threads: threads.max(1) }
     }
 
     /// `Y[t, o] = W[o, :] · X[t, :] + bias[o]`: X [tokens, in], Y [tokens, out].
     pub fn linear(&self, m: &PackedRef, x: &[f32], tokens: usize, y: &mut [f32]) {
         let (inputs, outputs, panels) = (m.inputs, m.outputs, m.panels());
-        assert_eq!(
-            x.len(),
-            tokens * inputs,
-            "linear: input is not [tokens, in]"
-        );
-        assert_eq!(
-            y.len(),
-            tokens * outputs,
-            "linear: output is not [tokens, out]"
-        );
+        assert_eq!(x.len(), tokens * inputs, "linear: input is not [tokens, in]");
+        assert_eq!(y.len(), tokens * outputs, "linear: output is not [tokens, out]");
         let fma = tokens * outputs * inputs;
         if self.threads == 1 || fma < MIN_PARALLEL_FMA {
-            matmul_panels_on(
-                self.path,
-                m,
-                x,
-                tokens,
-                0..panels,
-                &mut Out {
-                    y,
-                    token_stride: outputs,
-                    first_row: 0,
-                },
-            );
+            matmul_panels_on(self.path, m, x, tokens, 0..panels, &mut Out { y, token_stride: outputs, first_row: 0 });
         } else if tokens >= TOKENS_PER_THREAD * self.threads {
             split_tokens(self.path, self.threads, m, x, y);
         } else if tokens == 1 {
@@ -120,18 +98,7 @@ fn split_tokens(path: Path, threads: usize, m: &PackedRef, x: &[f32], y: &mut [f
                 || split_tokens(path, threads - threads / 2, m, xb, yb),
             );
         }
-        _ => matmul_panels_on(
-            path,
-            m,
-            x,
-            tokens,
-            0..m.panels(),
-            &mut Out {
-                y,
-                token_stride: m.outputs,
-                first_row: 0,
-            },
-        ),
+        _ => matmul_panels_on(path, m, x, tokens, 0..m.panels(), &mut Out { y, token_stride: m.outputs, first_row: 0 }),
     }
 }
 
@@ -162,17 +129,7 @@ fn split_panels(
             let (pa, pb) = part.split_at_mut(tokens * outputs_of(m, &(panels.start..mid)).len());
             rayon::join(
                 || split_panels(path, threads / 2, m, x, tokens, panels.start..mid, pa),
-                || {
-                    split_panels(
-                        path,
-                        threads - threads / 2,
-                        m,
-                        x,
-                        tokens,
-                        mid..panels.end,
-                        pb,
-                    )
-                },
+                || split_panels(path, threads - threads / 2, m, x, tokens, mid..panels.end, pb),
             );
         }
         _ => {
@@ -183,25 +140,14 @@ fn split_panels(
                 x,
                 tokens,
                 panels,
-                &mut Out {
-                    y: part,
-                    token_stride: rows.len(),
-                    first_row: rows.start,
-                },
+                &mut Out { y: part, token_stride: rows.len(), first_row: rows.start },
             );
         }
     }
 }
 
 /// Copy `split_panels`' blocks into Y [tokens, outputs], cutting exactly as it did.
-fn scatter_panels(
-    threads: usize,
-    m: &PackedRef,
-    tokens: usize,
-    panels: Range<usize>,
-    part: &[f32],
-    y: &mut [f32],
-) {
+fn scatter_panels(threads: usize, m: &PackedRef, tokens: usize, panels: Range<usize>, part: &[f32], y: &mut [f32]) {
     match cut_panels(&panels, threads) {
         Some(mid) if threads > 1 => {
             let (pa, pb) = part.split_at(tokens * outputs_of(m, &(panels.start..mid)).len());
@@ -212,8 +158,7 @@ fn scatter_panels(
             let rows = outputs_of(m, &panels);
             let width = rows.len();
             for t in 0..tokens {
-                y[t * m.outputs + rows.start..][..width]
-                    .copy_from_slice(&part[t * width..][..width]);
+                y[t * m.outputs + rows.start..][..width].copy_from_slice(&part[t * width..][..width]);
             }
         }
     }

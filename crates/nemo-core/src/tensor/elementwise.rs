@@ -43,10 +43,7 @@ fn update_avx512(h: &mut [f32], gi: &[f32], gh: &[f32]) {
 
 /// One GRU row's update on `path`. Panics unless `gi.len() == gh.len() == 3 · h.len()`.
 pub fn gru_update_on(path: Path, h: &mut [f32], gi: &[f32], gh: &[f32]) {
-    assert!(
-        gi.len() == 3 * h.len() && gh.len() == 3 * h.len(),
-        "GRU update: gates are not [3 x hidden]"
-    );
+    assert!(gi.len() == 3 * h.len() && gh.len() == 3 * h.len(), "GRU update: gates are not [3 x hidden]");
     match path {
         // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
         #[cfg(target_arch = "x86_64")]
@@ -82,12 +79,7 @@ mod tests {
         for path in Path::available() {
             let mut got = h0.clone();
             gru_update_on(path, &mut got, &gi, &gh);
-            assert!(
-                got.iter()
-                    .zip(&want)
-                    .all(|(a, b)| a.to_bits() == b.to_bits()),
-                "{path:?}"
-            );
+            assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{path:?}");
         }
     }
 }

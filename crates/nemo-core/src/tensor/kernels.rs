@@ -157,21 +157,9 @@ fn dot_avx2(a: &[f32], b: &[f32]) -> f32 {
     // tail. The caller checked AVX2 and FMA.
     unsafe {
         let (mut lo, mut hi) = (_mm256_setzero_ps(), _mm256_setzero_ps());
-        for (ca, cb) in a
-            .chunks_exact(LANES)
-            .zip(b.chunks_exact(LANES))
-            .chain(std::iter::once((&ta[..], &tb[..])))
-        {
-            lo = _mm256_fmadd_ps(
-                _mm256_loadu_ps(ca.as_ptr()),
-                _mm256_loadu_ps(cb.as_ptr()),
-                lo,
-            );
-            hi = _mm256_fmadd_ps(
-                _mm256_loadu_ps(ca.as_ptr().add(8)),
-                _mm256_loadu_ps(cb.as_ptr().add(8)),
-                hi,
-            );
+        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)).chain(std::iter::once((&ta[..], &tb[..]))) {
+            lo = _mm256_fmadd_ps(_mm256_loadu_ps(ca.as_ptr()), _mm256_loadu_ps(cb.as_ptr()), lo);
+            hi = _mm256_fmadd_ps(_mm256_loadu_ps(ca.as_ptr().add(8)), _mm256_loadu_ps(cb.as_ptr().add(8)), hi);
         }
         // Tree step (i, i + 8): lanes 0–7 plus lanes 8–15.
         reduce8_avx(_mm256_add_ps(lo, hi))
@@ -188,22 +176,11 @@ fn dot_avx512(a: &[f32], b: &[f32]) -> f32 {
     // caller checked AVX-512 F/VL/BW/DQ (which imply AVX2).
     unsafe {
         let mut v = _mm512_setzero_ps();
-        for (ca, cb) in a
-            .chunks_exact(LANES)
-            .zip(b.chunks_exact(LANES))
-            .chain(std::iter::once((&ta[..], &tb[..])))
-        {
-            v = _mm512_fmadd_ps(
-                _mm512_loadu_ps(ca.as_ptr()),
-                _mm512_loadu_ps(cb.as_ptr()),
-                v,
-            );
+        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)).chain(std::iter::once((&ta[..], &tb[..]))) {
+            v = _mm512_fmadd_ps(_mm512_loadu_ps(ca.as_ptr()), _mm512_loadu_ps(cb.as_ptr()), v);
         }
         // Tree step (i, i + 8): the low eight lanes plus the high eight.
-        reduce8_avx(_mm256_add_ps(
-            _mm512_castps512_ps256(v),
-            _mm512_extractf32x8_ps::<1>(v),
-        ))
+        reduce8_avx(_mm256_add_ps(_mm512_castps512_ps256(v), _mm512_extractf32x8_ps::<1>(v)))
     }
 }
 
@@ -229,51 +206,21 @@ pub fn dot_on(path: Path, a: &[f32], b: &[f32]) -> f32 {
 /// in the products' order (`matmul.rs`). Packs `w` on every call: for tests and one-offs;
 /// layers keep a [`PackedMatrix`].
 pub fn matvec_on(path: Path, w: &[f32], bias: Option<&[f32]>, x: &[f32], y: &mut [f32]) {
-    assert_eq!(
-        w.len(),
-        x.len() * y.len(),
-        "matvec: weight is not [out, in]"
-    );
+    assert_eq!(w.len(), x.len() * y.len(), "matvec: weight is not [out, in]");
     matmul_nt_on(path, w, bias, x, 1, y);
 }
 
 /// `Y[t, o] = W[o, :] · X[t, :] + bias[o]` for `tokens` rows of X (packs `w` on every call,
 /// as `matvec_on`).
-pub fn matmul_nt_on(
-    path: Path,
-    w: &[f32],
-    bias: Option<&[f32]>,
-    x: &[f32],
-    tokens: usize,
-    y: &mut [f32],
-) {
+pub fn matmul_nt_on(path: Path, w: &[f32], bias: Option<&[f32]>, x: &[f32], tokens: usize, y: &mut [f32]) {
     let inputs = x.len() / tokens.max(1);
     let outputs = w.len() / inputs.max(1);
-    assert_eq!(
-        x.len(),
-        tokens * inputs,
-        "matmul: input is not [tokens, in]"
-    );
-    assert_eq!(
-        y.len(),
-        tokens * outputs,
-        "matmul: output is not [tokens, out]"
-    );
+    assert_eq!(x.len(), tokens * inputs, "matmul: input is not [tokens, in]");
+    assert_eq!(y.len(), tokens * outputs, "matmul: output is not [tokens, out]");
     let zeros = vec![0.0; outputs];
     let m = PackedMatrix::from_rows(w, bias.unwrap_or(&zeros), outputs, inputs);
     let view = m.view();
-    matmul_panels_on(
-        path,
-        &view,
-        x,
-        tokens,
-        0..view.panels(),
-        &mut Out {
-            y,
-            token_stride: outputs,
-            first_row: 0,
-        },
-    );
+    matmul_panels_on(path, &view, x, tokens, 0..view.panels(), &mut Out { y, token_stride: outputs, first_row: 0 });
 }
 
 /// Panels `panels` of `X Wᵀ + b` for every token, written through `out`.
@@ -295,25 +242,15 @@ pub(crate) fn matmul_panels_on(
         #[cfg(target_arch = "x86_64")]
         (Path::Avx2Fma, PackedData::F32(w)) => unsafe { matmul_avx2(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "x86_64")]
-        (Path::Avx2Fma, PackedData::Bf16(w)) => unsafe {
-            matmul_avx2(w, m, x, tokens, panels, out)
-        },
+        (Path::Avx2Fma, PackedData::Bf16(w)) => unsafe { matmul_avx2(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "x86_64")]
-        (Path::Avx512, PackedData::F32(w)) => unsafe {
-            matmul_avx512(w, m, x, tokens, panels, out)
-        },
+        (Path::Avx512, PackedData::F32(w)) => unsafe { matmul_avx512(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "x86_64")]
-        (Path::Avx512, PackedData::Bf16(w)) => unsafe {
-            matmul_avx512(w, m, x, tokens, panels, out)
-        },
+        (Path::Avx512, PackedData::Bf16(w)) => unsafe { matmul_avx512(w, m, x, tokens, panels, out) },
         #[cfg(target_arch = "aarch64")]
-        (Path::Neon, PackedData::F32(w)) => {
-            super::matmul::matmul_neon(w, m, x, tokens, panels, out)
-        }
+        (Path::Neon, PackedData::F32(w)) => super::matmul::matmul_neon(w, m, x, tokens, panels, out),
         #[cfg(target_arch = "aarch64")]
-        (Path::Neon, PackedData::Bf16(w)) => {
-            super::matmul::matmul_neon(w, m, x, tokens, panels, out)
-        }
+        (Path::Neon, PackedData::Bf16(w)) => super::matmul::matmul_neon(w, m, x, tokens, panels, out),
     }
 }
 
@@ -338,29 +275,16 @@ mod tests {
             let (a, b) = (data(n, 1), data(n, 2));
             let want = dot_on(Path::Scalar, &a, &b);
             for path in Path::available() {
-                assert_eq!(
-                    dot_on(path, &a, &b).to_bits(),
-                    want.to_bits(),
-                    "n = {n}, {path:?}"
-                );
+                assert_eq!(dot_on(path, &a, &b).to_bits(), want.to_bits(), "n = {n}, {path:?}");
             }
-            let exact: f64 = a
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| f64::from(*x) * f64::from(*y))
-                .sum();
-            assert!(
-                (f64::from(want) - exact).abs() < 1e-4 * (1.0 + exact.abs()),
-                "n = {n}"
-            );
+            let exact: f64 = a.iter().zip(&b).map(|(x, y)| f64::from(*x) * f64::from(*y)).sum();
+            assert!((f64::from(want) - exact).abs() < 1e-4 * (1.0 + exact.abs()), "n = {n}");
         }
     }
 
     /// The products' order, written out: one `mul_add` chain per output from +0, then + bias.
     fn chain(w: &[f32], x: &[f32]) -> f32 {
-        w.iter()
-            .zip(x)
-            .fold(0.0f32, |acc, (a, b)| a.mul_add(*b, acc))
+        w.iter().zip(x).fold(0.0f32, |acc, (a, b)| a.mul_add(*b, acc))
     }
 
     /// Every output of the tiled product is exactly its chain + bias: all tile shapes (full
@@ -368,32 +292,16 @@ mod tests {
     #[test]
     fn tiled_products_are_the_written_out_chains() {
         for inputs in [1, 3, 6, 16, 17, 40, 128, 256] {
-            for (outputs, tokens) in [
-                (1, 1),
-                (7, 3),
-                (16, 1),
-                (17, 5),
-                (33, 4),
-                (48, 9),
-                (135, 2),
-                (64, 13),
-                (130, 7),
-                (200, 1),
-                (40, 26),
-            ] {
-                let (w, x, bias) = (
-                    data(outputs * inputs, 7),
-                    data(tokens * inputs, 8),
-                    data(outputs, 9),
-                );
+            for (outputs, tokens) in
+                [(1, 1), (7, 3), (16, 1), (17, 5), (33, 4), (48, 9), (135, 2), (64, 13), (130, 7), (200, 1), (40, 26)]
+            {
+                let (w, x, bias) = (data(outputs * inputs, 7), data(tokens * inputs, 8), data(outputs, 9));
                 for path in Path::available() {
                     let mut y = vec![f32::NAN; tokens * outputs];
                     matmul_nt_on(path, &w, Some(&bias), &x, tokens, &mut y);
                     for t in 0..tokens {
                         for o in 0..outputs {
-                            let want =
-                                chain(&w[o * inputs..][..inputs], &x[t * inputs..][..inputs])
-                                    + bias[o];
+                            let want = chain(&w[o * inputs..][..inputs], &x[t * inputs..][..inputs]) + bias[o];
                             assert_eq!(
                                 y[t * outputs + o].to_bits(),
                                 want.to_bits(),
@@ -411,13 +319,7 @@ mod tests {
     #[test]
     fn bf16_weights_are_the_widened_f32_weights() {
         use crate::tensor::packed::{PackedMatrix, bf16_to_f32, f32_to_bf16};
-        for (inputs, outputs, tokens) in [
-            (40, 37, 6),
-            (41, 37, 1),
-            (3, 20, 13),
-            (1, 16, 2),
-            (255, 64, 12),
-        ] {
+        for (inputs, outputs, tokens) in [(40, 37, 6), (41, 37, 1), (3, 20, 13), (1, 16, 2), (255, 64, 12)] {
             let w = data(outputs * inputs, 10);
             let widened: Vec<f32> = w.iter().map(|v| bf16_to_f32(f32_to_bf16(*v))).collect();
             let (x, bias) = (data(tokens * inputs, 11), data(outputs, 12));
@@ -433,16 +335,9 @@ mod tests {
                     &x,
                     tokens,
                     0..view.panels(),
-                    &mut Out {
-                        y: &mut y,
-                        token_stride: outputs,
-                        first_row: 0,
-                    },
+                    &mut Out { y: &mut y, token_stride: outputs, first_row: 0 },
                 );
-                assert_eq!(
-                    y, want,
-                    "{path:?}, in {inputs} out {outputs} tokens {tokens}"
-                );
+                assert_eq!(y, want, "{path:?}, in {inputs} out {outputs} tokens {tokens}");
             }
         }
     }
@@ -452,36 +347,19 @@ mod tests {
     fn any_thread_count_gives_the_same_bits() {
         use super::super::compute::Compute;
         use crate::tensor::packed::PackedMatrix;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(4)
-            .build()
-            .expect("a thread pool");
-        for (inputs, outputs, tokens) in [
-            (256, 768, 1),
-            (256, 512, 5),
-            (128, 768, 64),
-            (512, 135, 3),
-            (1280, 512, 33),
-            (256, 200, 2),
-        ] {
-            let (w, x, bias) = (
-                data(outputs * inputs, 12),
-                data(tokens * inputs, 13),
-                data(outputs, 14),
-            );
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().expect("a thread pool");
+        for (inputs, outputs, tokens) in
+            [(256, 768, 1), (256, 512, 5), (128, 768, 64), (512, 135, 3), (1280, 512, 33), (256, 200, 2)]
+        {
+            let (w, x, bias) = (data(outputs * inputs, 12), data(tokens * inputs, 13), data(outputs, 14));
             let m = PackedMatrix::from_rows(&w, &bias, outputs, inputs);
             for path in Path::available() {
                 let mut want = vec![0.0; tokens * outputs];
                 Compute::serial(path).linear(&m.view(), &x, tokens, &mut want);
                 for threads in 2..=4 {
                     let mut y = vec![f32::NAN; tokens * outputs];
-                    pool.install(|| {
-                        Compute::new(path, threads).linear(&m.view(), &x, tokens, &mut y)
-                    });
-                    assert_eq!(
-                        y, want,
-                        "{path:?}, {threads} threads, [{tokens}, {inputs}] x [{outputs}, {inputs}]"
-                    );
+                    pool.install(|| Compute::new(path, threads).linear(&m.view(), &x, tokens, &mut y));
+                    assert_eq!(y, want, "{path:?}, {threads} threads, [{tokens}, {inputs}] x [{outputs}, {inputs}]");
                 }
             }
         }

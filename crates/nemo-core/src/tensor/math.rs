@@ -151,11 +151,7 @@ mod tests {
         }
 
         pub fn expm1(x: f32) -> f32 {
-            if x.abs() < 0.35 {
-                expm1_taylor(x)
-            } else {
-                exp(x) - 1.0
-            }
+            if x.abs() < 0.35 { expm1_taylor(x) } else { exp(x) - 1.0 }
         }
 
         pub fn tanh(x: f32) -> f32 {
@@ -175,11 +171,7 @@ mod tests {
         for bits in (0..=u32::MAX).step_by(61) {
             let x = f32::from_bits(bits);
             assert_eq!(exp(x).to_bits(), branchy::exp(x).to_bits(), "exp({x:e})");
-            assert_eq!(
-                expm1(x).to_bits(),
-                branchy::expm1(x).to_bits(),
-                "expm1({x:e})"
-            );
+            assert_eq!(expm1(x).to_bits(), branchy::expm1(x).to_bits(), "expm1({x:e})");
             assert_eq!(tanh(x).to_bits(), branchy::tanh(x).to_bits(), "tanh({x:e})");
         }
     }
@@ -194,11 +186,7 @@ mod tests {
         // Subnormal results: within one unit of the last place there (2^-149).
         for x in [-90.0f32, -100.0, -103.0] {
             let want = (f64::from(x)).exp() as f32;
-            assert!(
-                (exp(x) - want).abs() <= f32::from_bits(1),
-                "exp({x}) = {} vs {want}",
-                exp(x)
-            );
+            assert!((exp(x) - want).abs() <= f32::from_bits(1), "exp({x}) = {} vs {want}", exp(x));
         }
     }
 
@@ -206,10 +194,7 @@ mod tests {
     fn tanh_sigmoid_expm1_are_accurate() {
         assert!(max_rel(tanh, f64::tanh, -12.0, 12.0) < 8.0 * f64::from(f32::EPSILON));
         assert!(max_rel(expm1, f64::exp_m1, -5.0, 5.0) < 8.0 * f64::from(f32::EPSILON));
-        assert!(
-            max_rel(sigmoid, |x| 1.0 / (1.0 + (-x).exp()), -30.0, 30.0)
-                < 8.0 * f64::from(f32::EPSILON)
-        );
+        assert!(max_rel(sigmoid, |x| 1.0 / (1.0 + (-x).exp()), -30.0, 30.0) < 8.0 * f64::from(f32::EPSILON));
         assert_eq!(tanh(0.0), 0.0);
         assert_eq!(tanh(50.0), 1.0);
         assert_eq!(tanh(-50.0), -1.0);

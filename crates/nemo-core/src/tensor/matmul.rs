@@ -19,7 +19,8 @@ use super::kernels::LANES;
 use super::packed::PackedRef;
 use super::simd::{Lanes16, Scalar16, WeightElem};
 
-/// One tile: panels `p0..p0 + P`, tokens `t0..t0 + MT`, over all inputs.
+/// One tile: panels `p0..p0 + P`, tokens `t0..t0 + MT`, over all inputs; with `prefetch`
+/// > 0 each weight load also asks the cache for the line that many elements further on.
 ///
 /// # Safety
 /// `w` holds those panels of `inputs` (`W::INPUTS` per element) × 16 and `x` those tokens of
@@ -31,6 +32,7 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(
     x: &[f32],
     p0: usize,
     t0: usize,
+    prefetch: usize,
 ) -> [[V; P]; MT] {
     // SAFETY: see the contract; every offset stays inside those panels and tokens.
     unsafe {
@@ -43,6 +45,11 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(
         #[allow(clippy::needless_range_loop)]
         for j in 0..steps {
             let mut wv = [[V::zero(); P]; 2];
+            if prefetch > 0 {
+                for p in 0..P {
+                    V::prefetch(wp.wrapping_add((p * steps + j) * LANES + prefetch));
+                }
+            }
             for p in 0..P {
                 let [a, b] = W::load(wp.add((p * steps + j) * LANES));
                 wv[0][p] = a;
@@ -117,17 +124,18 @@ unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>
     t0: usize,
     panels: &Range<usize>,
     out: &mut Out,
+    prefetch: usize,
 ) {
     // SAFETY: forwarded contract.
     unsafe {
         let mut p = panels.start;
         while p + P <= panels.end {
-            let acc = tile::<V, W, P, MT>(w, m.inputs, x, p, t0);
+            let acc = tile::<V, W, P, MT>(w, m.inputs, x, p, t0, prefetch);
             finish::<V, P, MT>(&acc, m, p, t0, out);
             p += P;
         }
         while p < panels.end {
-            let acc = tile::<V, W, 1, MT>(w, m.inputs, x, p, t0);
+            let acc = tile::<V, W, 1, MT>(w, m.inputs, x, p, t0, 0);
             finish::<V, 1, MT>(&acc, m, p, t0, out);
             p += 1;
         }
@@ -140,13 +148,7 @@ unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>
 /// # Safety
 /// The CPU has `V`'s features. (Shapes are asserted here.)
 #[inline(always)]
-pub(crate) unsafe fn matmul_panels<
-    V: Lanes16,
-    W: WeightElem,
-    const P1: usize,
-    const PM: usize,
-    const MT: usize,
->(
+pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, const PM: usize, const MT: usize>(
     w: &[W],
     m: &PackedRef,
     x: &[f32],
@@ -159,50 +161,61 @@ pub(crate) unsafe fn matmul_panels<
         panels.end <= m.panels() && w.len() >= m.panels() * m.inputs.div_ceil(W::INPUTS) * LANES,
         "matmul: weight has fewer panels than asked for"
     );
-    assert!(
-        m.bias.len() >= m.panels() * LANES,
-        "matmul: bias not padded to whole panels"
-    );
-    assert_eq!(
-        x.len(),
-        tokens * m.inputs,
-        "matmul: input is not [tokens, in]"
-    );
+    assert!(m.bias.len() >= m.panels() * LANES, "matmul: bias not padded to whole panels");
+    assert_eq!(x.len(), tokens * m.inputs, "matmul: input is not [tokens, in]");
     if tokens > 0 && !panels.is_empty() {
         let first = panels.start * LANES;
         let last = (panels.end * LANES).min(m.outputs);
-        assert!(
-            first >= out.first_row,
-            "matmul: output starts after the first row"
-        );
-        assert!(
-            out.y.len() >= (tokens - 1) * out.token_stride + (last - out.first_row),
-            "matmul: output too small"
-        );
+        assert!(first >= out.first_row, "matmul: output starts after the first row");
+        assert!(out.y.len() >= (tokens - 1) * out.token_stride + (last - out.first_row), "matmul: output too small");
     }
     // SAFETY: the asserts above cover every panel and token a tile touches.
     unsafe {
-        // As few tiles as MT allows, sized evenly (160 tokens: 8 × 12 + 6 × 11, not 13 × 12 + 4):
-        // a short last tile has too few independent chains to keep both FMA units busy.
+        if tokens == 1 {
+            run_tokens::<V, W, P1, 1>(w, m, x, 0, &panels, out, 0);
+            return;
+        }
+        // Where every weight byte feeds at least two FMAs (f32 from 8 tokens, bf16 from 4),
+        // the FMAs are slow enough that the hardware prefetcher falls behind: the first token
+        // tile over a panel group asks for the next group. Measured: 32 avatars' 768 × 256 GRU
+        // product from memory 116 → 98 µs; one bf16 frame (5 tokens) 404 → 375 µs; a lone f32
+        // frame 1.6 % slower with it, so not there. (For one token, the products are
+        // memory-bound and a software prefetch only took load slots: 700 → 805 µs.)
+        let compute_bound = tokens * W::INPUTS * std::mem::size_of::<f32>() / std::mem::size_of::<W>() >= 8;
+        let next_group = if compute_bound { PM * m.inputs.div_ceil(W::INPUTS) * LANES } else { 0 };
+        // Panels outside, tokens inside: each group of PM panels is read from memory once and
+        // stays in L1 while every token tile passes over it (the tokens come from L2). Tokens
+        // outside streamed the whole matrix once per tile: for 32 avatars' 512 × 1280 decoder
+        // (2.6 MB, more than L2) three times from L3.
+        //
+        // As few token tiles as MT allows, sized evenly (160 tokens: 8 × 12 + 6 × 11, not
+        // 13 × 12 + 4): a short last tile has too few independent chains to keep both FMA
+        // units busy.
         let tiles = tokens.div_ceil(MT);
-        let mut t = 0;
-        for i in 0..tiles {
-            let n = tokens * (i + 1) / tiles - t;
-            match n {
-                1 => run_tokens::<V, W, P1, 1>(w, m, x, t, &panels, out),
-                2 => run_tokens::<V, W, PM, 2>(w, m, x, t, &panels, out),
-                3 => run_tokens::<V, W, PM, 3>(w, m, x, t, &panels, out),
-                4 => run_tokens::<V, W, PM, 4>(w, m, x, t, &panels, out),
-                5 => run_tokens::<V, W, PM, 5>(w, m, x, t, &panels, out),
-                6 => run_tokens::<V, W, PM, 6>(w, m, x, t, &panels, out),
-                7 => run_tokens::<V, W, PM, 7>(w, m, x, t, &panels, out),
-                8 => run_tokens::<V, W, PM, 8>(w, m, x, t, &panels, out),
-                9 => run_tokens::<V, W, PM, 9>(w, m, x, t, &panels, out),
-                10 => run_tokens::<V, W, PM, 10>(w, m, x, t, &panels, out),
-                11 => run_tokens::<V, W, PM, 11>(w, m, x, t, &panels, out),
-                _ => run_tokens::<V, W, PM, 12>(w, m, x, t, &panels, out),
+        let mut p = panels.start;
+        while p < panels.end {
+            let group = p..(p + PM).min(panels.end);
+            let mut t = 0;
+            for i in 0..tiles {
+                let n = tokens * (i + 1) / tiles - t;
+                let pf = if i == 0 { next_group } else { 0 };
+                match n {
+                    1 => run_tokens::<V, W, P1, 1>(w, m, x, t, &group, out, 0),
+                    2 => run_tokens::<V, W, PM, 2>(w, m, x, t, &group, out, pf),
+                    3 => run_tokens::<V, W, PM, 3>(w, m, x, t, &group, out, pf),
+                    4 => run_tokens::<V, W, PM, 4>(w, m, x, t, &group, out, pf),
+                    5 => run_tokens::<V, W, PM, 5>(w, m, x, t, &group, out, pf),
+                    6 => run_tokens::<V, W, PM, 6>(w, m, x, t, &group, out, pf),
+                    7 => run_tokens::<V, W, PM, 7>(w, m, x, t, &group, out, pf),
+                    8 => run_tokens::<V, W, PM, 8>(w, m, x, t, &group, out, pf),
+                    9 => run_tokens::<V, W, PM, 9>(w, m, x, t, &group, out, pf),
+                    10 => run_tokens::<V, W, PM, 10>(w, m, x, t, &group, out, pf),
+                    11 => run_tokens::<V, W, PM, 11>(w, m, x, t, &group, out, pf),
+                    _ => run_tokens::<V, W, PM, 12>(w, m, x, t, &group, out, pf),
+                }
+                t += n;
             }
-            t += n;
+            p = group.end;
         }
     }
 }

@@ -45,10 +45,7 @@ impl Tensor {
     }
 
     pub fn zeros(shape: &[usize]) -> Self {
-        Self {
-            shape: shape.to_vec(),
-            data: vec![0.0; shape.iter().product()],
-        }
+        Self { shape: shape.to_vec(), data: vec![0.0; shape.iter().product()] }
     }
 
     pub fn shape(&self) -> &[usize] {
@@ -86,11 +83,7 @@ impl Tensor {
         if self.shape == expected {
             Ok(())
         } else {
-            Err(ShapeError {
-                what: what.to_string(),
-                expected: expected.to_vec(),
-                found: self.shape.clone(),
-            })
+            Err(ShapeError { what: what.to_string(), expected: expected.to_vec(), found: self.shape.clone() })
         }
     }
 }

@@ -84,12 +84,7 @@ impl PackedMatrix {
         }
         let mut padded = vec![0.0f32; panels * LANES];
         padded[..outputs].copy_from_slice(bias);
-        Self {
-            data: Data::F32(data),
-            bias: padded,
-            inputs,
-            outputs,
-        }
+        Self { data: Data::F32(data), bias: padded, inputs, outputs }
     }
 
     /// The same matrix with its weights rounded to bf16 (the bias stays f32).
@@ -112,10 +107,7 @@ impl PackedMatrix {
             }
             Data::Bf16(d) => Data::Bf16(d.clone()),
         };
-        Self {
-            data,
-            ..self.clone()
-        }
+        Self { data, ..self.clone() }
     }
 
     pub fn inputs(&self) -> usize {
@@ -131,12 +123,7 @@ impl PackedMatrix {
             Data::F32(d) => PackedData::F32(d),
             Data::Bf16(d) => PackedData::Bf16(d),
         };
-        PackedRef {
-            data,
-            bias: &self.bias,
-            inputs: self.inputs,
-            outputs: self.outputs,
-        }
+        PackedRef { data, bias: &self.bias, inputs: self.inputs, outputs: self.outputs }
     }
 
     /// Bytes one product streams (weights as stored, f32 bias).
@@ -172,9 +159,7 @@ mod tests {
         let (outputs, inputs) = (19, 3);
         let w: Vec<f32> = (0..outputs * inputs).map(|i| i as f32).collect();
         let m = PackedMatrix::from_rows(&w, &vec![0.5; outputs], outputs, inputs);
-        let PackedData::F32(d) = m.view().data else {
-            panic!("f32")
-        };
+        let PackedData::F32(d) = m.view().data else { panic!("f32") };
         assert_eq!(d.len(), 2 * inputs * LANES);
         // Output 17 = panel 1, lane 1; input 2.
         assert_eq!(d[(inputs + 2) * LANES + 1], w[17 * inputs + 2]);
@@ -188,9 +173,7 @@ mod tests {
         let (outputs, inputs) = (19, 3);
         let w: Vec<f32> = (0..outputs * inputs).map(|i| i as f32).collect();
         let m = PackedMatrix::from_rows(&w, &vec![0.5; outputs], outputs, inputs).to_bf16();
-        let PackedData::Bf16(d) = m.view().data else {
-            panic!("bf16")
-        };
+        let PackedData::Bf16(d) = m.view().data else { panic!("bf16") };
         // Two pairs per panel (inputs 0–1, 2 and a zero).
         assert_eq!(d.len(), 2 * 2 * LANES);
         // Output 17 = panel 1, lane 1: inputs 0 and 1 share pair 0, input 2 is alone in pair 1.

@@ -12,14 +12,15 @@
 // each path's function is only called where `Path` saw its CPU features.
 #![allow(unsafe_code)]
 
-use super::kernels::{LANES, Path, reduce};
+use super::kernels::{LANES, Path};
 use super::math::exp;
 use super::simd::{Lanes16, Scalar16};
 
 /// Tokens one sequence may hold (HMD-NeMo has five).
 pub const MAX_TOKENS: usize = 16;
 
-/// `Σ a[i]·b[i]` in the dot products' order.
+/// `Σ a[i]·b[i]` in the dot products' order. (A length that is a multiple of 16 skips the
+/// empty padded block, whose `fma(0, 0, lane)` could only turn a −0 lane into +0.)
 ///
 /// # Safety
 /// The CPU has `V`'s features.
@@ -27,23 +28,20 @@ pub const MAX_TOKENS: usize = 16;
 unsafe fn dot<V: Lanes16>(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
     let blocks = a.len() / LANES;
-    let (mut ta, mut tb) = ([0.0f32; LANES], [0.0f32; LANES]);
-    ta[..a.len() - blocks * LANES].copy_from_slice(&a[blocks * LANES..]);
-    tb[..b.len() - blocks * LANES].copy_from_slice(&b[blocks * LANES..]);
-    // SAFETY: block i reads a[16i..16i + 16] inside `a`/`b`; the tail reads the padded arrays.
+    // SAFETY: block i reads a[16i..16i + 16] inside `a`/`b`; the tail reads padded arrays.
     unsafe {
         let mut acc = V::zero();
         for i in 0..blocks {
-            acc = V::fma(
-                V::load(a.as_ptr().add(i * LANES)),
-                V::load(b.as_ptr().add(i * LANES)),
-                acc,
-            );
+            acc = V::fma(V::load(a.as_ptr().add(i * LANES)), V::load(b.as_ptr().add(i * LANES)), acc);
         }
-        acc = V::fma(V::load(ta.as_ptr()), V::load(tb.as_ptr()), acc);
-        let mut lanes = [0.0f32; LANES];
-        acc.store(lanes.as_mut_ptr());
-        reduce(&lanes)
+        let rest = a.len() - blocks * LANES;
+        if rest > 0 {
+            let (mut ta, mut tb) = ([0.0f32; LANES], [0.0f32; LANES]);
+            ta[..rest].copy_from_slice(&a[blocks * LANES..]);
+            tb[..rest].copy_from_slice(&b[blocks * LANES..]);
+            acc = V::fma(V::load(ta.as_ptr()), V::load(tb.as_ptr()), acc);
+        }
+        acc.sum_tree()
     }
 }
 
@@ -68,37 +66,38 @@ unsafe fn map_in_place<V: Lanes16>(
     }
 }
 
-/// LayerNorm of each row of `x` [rows, d] in place: mean and biased variance in the dot
-/// order, `x = (x − mean) · (1 / √(var + eps)) · weight + bias`.
+/// LayerNorm of each row of `x` [rows, d] in place, after adding `residual` (same shape)
+/// if given: mean and biased variance in the dot order,
+/// `x = (x − mean) · (1 / √(var + eps)) · weight + bias`.
 ///
 /// # Safety
 /// The CPU has `V`'s features.
 #[inline(always)]
-unsafe fn layer_norm<V: Lanes16>(x: &mut [f32], weight: &[f32], bias: &[f32], eps: f32) {
+unsafe fn layer_norm<V: Lanes16>(x: &mut [f32], residual: Option<&[f32]>, weight: &[f32], bias: &[f32], eps: f32) {
     let d = weight.len();
     let ones = [1.0f32; LANES];
-    for row in x.chunks_exact_mut(d) {
+    for (r, row) in x.chunks_exact_mut(d).enumerate() {
         let n = d as f32;
         // SAFETY: forwarded contract; `ones` covers one block, reused for every block.
         unsafe {
+            if let Some(res) = residual {
+                let res = &res[r * d..][..d];
+                map_in_place::<V>(row, |v, i| V::add(v, V::load(res.as_ptr().add(i))), |v, i| v + res[i]);
+            }
             let sum = {
                 let blocks = d / LANES;
                 let mut acc = V::zero();
                 for i in 0..blocks {
-                    acc = V::fma(
-                        V::load(row.as_ptr().add(i * LANES)),
-                        V::load(ones.as_ptr()),
-                        acc,
-                    );
+                    acc = V::fma(V::load(row.as_ptr().add(i * LANES)), V::load(ones.as_ptr()), acc);
                 }
-                let mut tail = [0.0f32; LANES];
-                tail[..d - blocks * LANES].copy_from_slice(&row[blocks * LANES..]);
-                let mut tail_ones = [0.0f32; LANES];
-                tail_ones[..d - blocks * LANES].fill(1.0);
-                acc = V::fma(V::load(tail.as_ptr()), V::load(tail_ones.as_ptr()), acc);
-                let mut lanes = [0.0f32; LANES];
-                acc.store(lanes.as_mut_ptr());
-                reduce(&lanes)
+                let rest = d - blocks * LANES;
+                if rest > 0 {
+                    let (mut tail, mut tail_ones) = ([0.0f32; LANES], [0.0f32; LANES]);
+                    tail[..rest].copy_from_slice(&row[blocks * LANES..]);
+                    tail_ones[..rest].fill(1.0);
+                    acc = V::fma(V::load(tail.as_ptr()), V::load(tail_ones.as_ptr()), acc);
+                }
+                acc.sum_tree()
             };
             let mean = sum / n;
             let m = V::splat(mean);
@@ -108,12 +107,7 @@ unsafe fn layer_norm<V: Lanes16>(x: &mut [f32], weight: &[f32], bias: &[f32], ep
             let iv = V::splat(inv);
             map_in_place::<V>(
                 row,
-                |v, i| {
-                    V::add(
-                        V::mul(V::mul(v, iv), V::load(weight.as_ptr().add(i))),
-                        V::load(bias.as_ptr().add(i)),
-                    )
-                },
+                |v, i| V::add(V::mul(V::mul(v, iv), V::load(weight.as_ptr().add(i))), V::load(bias.as_ptr().add(i))),
                 |v, i| v * inv * weight[i] + bias[i],
             );
         }
@@ -128,19 +122,9 @@ unsafe fn layer_norm<V: Lanes16>(x: &mut [f32], weight: &[f32], bias: &[f32], ep
 /// # Safety
 /// The CPU has `V`'s features.
 #[inline(always)]
-unsafe fn attend<V: Lanes16>(
-    qkv: &[f32],
-    mixed: &mut [f32],
-    tokens: usize,
-    heads: usize,
-    d: usize,
-    scale: f32,
-) {
+unsafe fn attend<V: Lanes16>(qkv: &[f32], mixed: &mut [f32], tokens: usize, heads: usize, d: usize, scale: f32) {
     let hd = d / heads;
-    for (qkv, mixed) in qkv
-        .chunks_exact(tokens * 3 * d)
-        .zip(mixed.chunks_exact_mut(tokens * d))
-    {
+    for (qkv, mixed) in qkv.chunks_exact(tokens * 3 * d).zip(mixed.chunks_exact_mut(tokens * d)) {
         let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
         let mut probs = [0.0f32; MAX_TOKENS];
         for h in 0..heads {
@@ -152,12 +136,14 @@ unsafe fn attend<V: Lanes16>(
                     *s = v;
                     max = max.max(v);
                 }
-                let mut sum = 0.0;
-                for s in &mut probs[..tokens] {
+                // exp and the division over all 16 slots at once (a fixed-length loop LLVM
+                // vectorises; the slots past `tokens` are computed and never read), the sum in
+                // key order.
+                for s in &mut probs {
                     *s = exp(*s - max);
-                    sum += *s;
                 }
-                for s in &mut probs[..tokens] {
+                let sum = probs[..tokens].iter().fold(0.0f32, |acc, p| acc + p);
+                for s in &mut probs {
                     *s /= sum;
                 }
                 let out = &mut mixed[i * d + h * hd..][..hd];
@@ -168,10 +154,7 @@ unsafe fn attend<V: Lanes16>(
                     for c in 0..blocks {
                         let mut acc = V::zero();
                         for (j, p) in probs[..tokens].iter().enumerate() {
-                            acc = V::add(
-                                acc,
-                                V::mul(V::splat(*p), V::load(at(j, 2, h).as_ptr().add(c * LANES))),
-                            );
+                            acc = V::add(acc, V::mul(V::splat(*p), V::load(at(j, 2, h).as_ptr().add(c * LANES))));
                         }
                         acc.store(out.as_mut_ptr().add(c * LANES));
                     }
@@ -206,33 +189,21 @@ macro_rules! on_path {
     };
 }
 
-/// LayerNorm of every row of `x` [rows, weight.len()] in place, on `path`.
-pub fn layer_norm_on(path: Path, x: &mut [f32], weight: &[f32], bias: &[f32], eps: f32) {
+/// LayerNorm of every row of `x + residual` (or of `x`) [rows, weight.len()] into `x`, on
+/// `path`.
+pub fn layer_norm_on(path: Path, x: &mut [f32], residual: Option<&[f32]>, weight: &[f32], bias: &[f32], eps: f32) {
     assert!(
         weight.len() == bias.len() && !weight.is_empty() && x.len().is_multiple_of(weight.len()),
         "layer norm: x is not [rows, d]"
     );
-    on_path!(path, layer_norm(x, weight, bias, eps))
+    assert!(residual.is_none_or(|r| r.len() == x.len()), "layer norm: the residual is not x's shape");
+    on_path!(path, layer_norm(x, residual, weight, bias, eps))
 }
 
 /// Self-attention inside each sequence (see `attend`), on `path`.
-pub fn attend_on(
-    path: Path,
-    qkv: &[f32],
-    mixed: &mut [f32],
-    tokens: usize,
-    heads: usize,
-    d: usize,
-    scale: f32,
-) {
-    assert!(
-        (1..=MAX_TOKENS).contains(&tokens),
-        "attention over {tokens} tokens (1 to {MAX_TOKENS})"
-    );
-    assert!(
-        heads > 0 && d.is_multiple_of(heads),
-        "attention: {d} channels do not split into {heads} heads"
-    );
+pub fn attend_on(path: Path, qkv: &[f32], mixed: &mut [f32], tokens: usize, heads: usize, d: usize, scale: f32) {
+    assert!((1..=MAX_TOKENS).contains(&tokens), "attention over {tokens} tokens (1 to {MAX_TOKENS})");
+    assert!(heads > 0 && d.is_multiple_of(heads), "attention: {d} channels do not split into {heads} heads");
     assert!(
         qkv.len().is_multiple_of(tokens * 3 * d) && mixed.len() * 3 == qkv.len(),
         "attention: qkv is not [sequences, tokens, 3d] or mixed not [sequences, tokens, d]"
@@ -250,12 +221,13 @@ mod x86 {
                 #[target_feature(enable = $features)]
                 pub(in super::super) unsafe fn layer_norm(
                     x: &mut [f32],
+                    residual: Option<&[f32]>,
                     weight: &[f32],
                     bias: &[f32],
                     eps: f32,
                 ) {
                     // SAFETY: forwarded contract.
-                    unsafe { super::super::layer_norm::<$lanes>(x, weight, bias, eps) }
+                    unsafe { super::super::layer_norm::<$lanes>(x, residual, weight, bias, eps) }
                 }
 
                 /// # Safety
@@ -276,11 +248,7 @@ mod x86 {
         };
     }
     compiled_for!(avx2, "avx2,fma", crate::tensor::simd::Avx2x2);
-    compiled_for!(
-        avx512,
-        "avx512f,avx512vl,avx512bw,avx512dq",
-        crate::tensor::simd::Avx512
-    );
+    compiled_for!(avx512, "avx512f,avx512vl,avx512bw,avx512dq", crate::tensor::simd::Avx512);
 }
 
 #[cfg(test)]
@@ -302,32 +270,29 @@ mod tests {
         for d in [1, 7, 16, 33, 256] {
             let (x, w, b) = (data(3 * d, 1), data(d, 2), data(d, 3));
             let mut want = x.clone();
-            layer_norm_on(Path::Scalar, &mut want, &w, &b, 1e-5);
+            layer_norm_on(Path::Scalar, &mut want, None, &w, &b, 1e-5);
+            // With a residual: the sum, then the same.
+            let (half, rest): (Vec<f32>, Vec<f32>) = x.iter().map(|v| (v * 0.5, v - v * 0.5)).unzip();
+            let mut summed = half.clone();
+            layer_norm_on(Path::Scalar, &mut summed, Some(&rest), &w, &b, 1e-5);
+            let mut direct: Vec<f32> = half.iter().zip(&rest).map(|(a, b)| a + b).collect();
+            layer_norm_on(Path::Scalar, &mut direct, None, &w, &b, 1e-5);
+            assert_eq!(summed, direct, "d = {d}");
+            let same = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits());
             for path in Path::available() {
                 let mut got = x.clone();
-                layer_norm_on(path, &mut got, &w, &b, 1e-5);
-                assert!(
-                    got.iter()
-                        .zip(&want)
-                        .all(|(a, b)| a.to_bits() == b.to_bits()),
-                    "{path:?}, d = {d}"
-                );
+                layer_norm_on(path, &mut got, None, &w, &b, 1e-5);
+                assert!(same(&got, &want), "{path:?}, d = {d}");
+                let mut got = half.clone();
+                layer_norm_on(path, &mut got, Some(&rest), &w, &b, 1e-5);
+                assert!(same(&got, &summed), "{path:?}, d = {d}, with a residual");
             }
             for (row, out) in x.chunks(d).zip(want.chunks(d)) {
                 let mean = row.iter().map(|v| f64::from(*v)).sum::<f64>() / d as f64;
-                let var = row
-                    .iter()
-                    .map(|v| (f64::from(*v) - mean).powi(2))
-                    .sum::<f64>()
-                    / d as f64;
+                let var = row.iter().map(|v| (f64::from(*v) - mean).powi(2)).sum::<f64>() / d as f64;
                 for i in 0..d {
-                    let exact = (f64::from(row[i]) - mean) / (var + 1e-5).sqrt() * f64::from(w[i])
-                        + f64::from(b[i]);
-                    assert!(
-                        (f64::from(out[i]) - exact).abs() < 1e-5,
-                        "d = {d}: {} vs {exact}",
-                        out[i]
-                    );
+                    let exact = (f64::from(row[i]) - mean) / (var + 1e-5).sqrt() * f64::from(w[i]) + f64::from(b[i]);
+                    assert!((f64::from(out[i]) - exact).abs() < 1e-5, "d = {d}: {} vs {exact}", out[i]);
                 }
             }
         }
@@ -345,9 +310,7 @@ mod tests {
                 let mut got = vec![f32::NAN; want.len()];
                 attend_on(path, &qkv, &mut got, tokens, heads, d, scale);
                 assert!(
-                    got.iter()
-                        .zip(&want)
-                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
                     "{path:?}, {tokens} tokens, {heads} x {hd}"
                 );
             }
@@ -359,23 +322,16 @@ mod tests {
                     for i in 0..tokens {
                         let scores: Vec<f64> = (0..tokens)
                             .map(|j| {
-                                (0..hd)
-                                    .map(|c| at(s, i, 0, h, c) * at(s, j, 1, h, c))
-                                    .sum::<f64>()
-                                    * f64::from(scale)
+                                (0..hd).map(|c| at(s, i, 0, h, c) * at(s, j, 1, h, c)).sum::<f64>() * f64::from(scale)
                             })
                             .collect();
                         let max = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                         let e: Vec<f64> = scores.iter().map(|v| (v - max).exp()).collect();
                         let sum: f64 = e.iter().sum();
                         for c in 0..hd {
-                            let exact: f64 =
-                                (0..tokens).map(|j| e[j] / sum * at(s, j, 2, h, c)).sum();
+                            let exact: f64 = (0..tokens).map(|j| e[j] / sum * at(s, j, 2, h, c)).sum();
                             let got = f64::from(want[(s * tokens + i) * d + h * hd + c]);
-                            assert!(
-                                (got - exact).abs() < 1e-5,
-                                "{tokens} tokens, {heads} x {hd}: {got} vs {exact}"
-                            );
+                            assert!((got - exact).abs() < 1e-5, "{tokens} tokens, {heads} x {hd}: {got} vs {exact}");
                         }
                     }
                 }

@@ -57,6 +57,19 @@ pub(crate) trait Lanes16: Copy {
     unsafe fn add(a: Self, b: Self) -> Self;
     unsafe fn sub(a: Self, b: Self) -> Self;
     unsafe fn mul(a: Self, b: Self) -> Self;
+    /// The 16 lanes summed by the fixed tree of `kernels.rs`: (i, i + 8), (i, i + 4),
+    /// (i, i + 2), (0, 1).
+    #[inline(always)]
+    unsafe fn sum_tree(self) -> f32 {
+        let mut lanes = [0.0f32; LANES];
+        // SAFETY: 16 writable floats; the caller's contract covers the features.
+        unsafe { self.store(lanes.as_mut_ptr()) };
+        super::kernels::reduce(&lanes)
+    }
+    /// Ask for the cache line at `p` (any address: a prefetch never faults). A hint only: it
+    /// changes no result.
+    #[inline(always)]
+    fn prefetch<T>(_p: *const T) {}
 }
 
 /// The portable path: plain arrays, `f32::mul_add` (correctly rounded everywhere).
@@ -77,10 +90,7 @@ impl Lanes16 for Scalar16 {
     unsafe fn load_bf16_pairs(p: *const u32) -> [Self; 2] {
         // SAFETY: the caller guarantees 16 readable elements at `p`.
         let pairs: [u32; LANES] = std::array::from_fn(|l| unsafe { *p.add(l) });
-        [
-            Scalar16(pairs.map(|v| bf16_to_f32(v as u16))),
-            Scalar16(pairs.map(|v| f32::from_bits(v & 0xFFFF_0000))),
-        ]
+        [Scalar16(pairs.map(|v| bf16_to_f32(v as u16))), Scalar16(pairs.map(|v| f32::from_bits(v & 0xFFFF_0000)))]
     }
     #[inline(always)]
     unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
@@ -126,6 +136,16 @@ mod x86 {
 
     impl Lanes16 for Avx2x2 {
         #[inline(always)]
+        unsafe fn sum_tree(self) -> f32 {
+            // SAFETY: AVX checked by the caller. Lanes 0–7 plus lanes 8–15, then the rest.
+            unsafe { sum_tree8(_mm256_add_ps(self.0, self.1)) }
+        }
+        #[inline(always)]
+        fn prefetch<T>(p: *const T) {
+            // SAFETY: a prefetch reads nothing architecturally and never faults; SSE is baseline.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.cast()) }
+        }
+        #[inline(always)]
         unsafe fn zero() -> Self {
             // SAFETY: AVX2 checked by the caller.
             unsafe { Avx2x2(_mm256_setzero_ps(), _mm256_setzero_ps()) }
@@ -139,10 +159,7 @@ mod x86 {
         unsafe fn load_bf16_pairs(p: *const u32) -> [Self; 2] {
             // SAFETY: 16 readable u32 at `p`; AVX2 checked.
             unsafe {
-                let (a, b) = (
-                    _mm256_loadu_si256(p.cast()),
-                    _mm256_loadu_si256(p.add(8).cast()),
-                );
+                let (a, b) = (_mm256_loadu_si256(p.cast()), _mm256_loadu_si256(p.add(8).cast()));
                 let high = _mm256_set1_epi32(0xFFFF_0000u32 as i32);
                 let low = |v| _mm256_castsi256_ps(_mm256_slli_epi32::<16>(v));
                 let high = |v| _mm256_castsi256_ps(_mm256_and_si256(v, high));
@@ -152,12 +169,7 @@ mod x86 {
         #[inline(always)]
         unsafe fn fma(a: Self, b: Self, acc: Self) -> Self {
             // SAFETY: FMA checked by the caller.
-            unsafe {
-                Avx2x2(
-                    _mm256_fmadd_ps(a.0, b.0, acc.0),
-                    _mm256_fmadd_ps(a.1, b.1, acc.1),
-                )
-            }
+            unsafe { Avx2x2(_mm256_fmadd_ps(a.0, b.0, acc.0), _mm256_fmadd_ps(a.1, b.1, acc.1)) }
         }
         #[inline(always)]
         unsafe fn splat(v: f32) -> Self {
@@ -189,11 +201,35 @@ mod x86 {
         }
     }
 
+    /// The tree's steps after (i, i + 8), on 8 lanes in a ymm register, in registers.
+    ///
+    /// # Safety
+    /// The CPU has AVX.
+    #[inline(always)]
+    unsafe fn sum_tree8(s8: __m256) -> f32 {
+        // SAFETY: forwarded contract.
+        unsafe {
+            let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
+            let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+            _mm_cvtss_f32(_mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2)))
+        }
+    }
+
     /// One AVX-512 register.
     #[derive(Clone, Copy)]
     pub(crate) struct Avx512(__m512);
 
     impl Lanes16 for Avx512 {
+        #[inline(always)]
+        unsafe fn sum_tree(self) -> f32 {
+            // SAFETY: AVX-512 F/DQ checked by the caller. The low eight lanes plus the high.
+            unsafe { sum_tree8(_mm256_add_ps(_mm512_castps512_ps256(self.0), _mm512_extractf32x8_ps::<1>(self.0))) }
+        }
+        #[inline(always)]
+        fn prefetch<T>(p: *const T) {
+            // SAFETY: a prefetch reads nothing architecturally and never faults; SSE is baseline.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.cast()) }
+        }
         #[inline(always)]
         unsafe fn zero() -> Self {
             // SAFETY: AVX-512F checked by the caller.
@@ -210,10 +246,7 @@ mod x86 {
             unsafe {
                 let v = _mm512_loadu_si512(p.cast());
                 let high = _mm512_and_si512(v, _mm512_set1_epi32(0xFFFF_0000u32 as i32));
-                [
-                    Avx512(_mm512_castsi512_ps(_mm512_slli_epi32::<16>(v))),
-                    Avx512(_mm512_castsi512_ps(high)),
-                ]
+                [Avx512(_mm512_castsi512_ps(_mm512_slli_epi32::<16>(v))), Avx512(_mm512_castsi512_ps(high))]
             }
         }
         #[inline(always)]
