@@ -126,26 +126,36 @@ unsafe fn attend<V: Lanes16>(qkv: &[f32], mixed: &mut [f32], tokens: usize, head
     let hd = d / heads;
     for (qkv, mixed) in qkv.chunks_exact(tokens * 3 * d).zip(mixed.chunks_exact_mut(tokens * d)) {
         let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
-        let mut probs = [0.0f32; MAX_TOKENS];
+        // One head's scores, exponentials and probabilities for every (query i, key j) at
+        // i·tokens + j, and per slot its row's maximum, then its row's sum: exp and the
+        // division run over all slots at once (25 for five tokens: two vectors, where a row at
+        // a time took five, each waiting on the one before). Slots past tokens² are computed
+        // and never read.
+        let (mut p, mut row) = ([0.0f32; MAX_TOKENS * MAX_TOKENS], [0.0f32; MAX_TOKENS * MAX_TOKENS]);
+        let slots = (tokens * tokens).next_multiple_of(LANES);
         for h in 0..heads {
             for i in 0..tokens {
                 let mut max = f32::NEG_INFINITY;
-                for (j, s) in probs[..tokens].iter_mut().enumerate() {
+                for j in 0..tokens {
                     // SAFETY: forwarded contract.
                     let v = unsafe { dot::<V>(at(i, 0, h), at(j, 1, h)) } * scale;
-                    *s = v;
+                    p[i * tokens + j] = v;
                     max = max.max(v);
                 }
-                // exp and the division over all 16 slots at once (a fixed-length loop LLVM
-                // vectorises; the slots past `tokens` are computed and never read), the sum in
-                // key order.
-                for s in &mut probs {
-                    *s = exp(*s - max);
-                }
-                let sum = probs[..tokens].iter().fold(0.0f32, |acc, p| acc + p);
-                for s in &mut probs {
-                    *s /= sum;
-                }
+                row[i * tokens..][..tokens].fill(max);
+            }
+            for (v, max) in p[..slots].iter_mut().zip(&row[..slots]) {
+                *v = exp(*v - max);
+            }
+            for i in 0..tokens {
+                let sum = p[i * tokens..][..tokens].iter().fold(0.0f32, |acc, e| acc + e);
+                row[i * tokens..][..tokens].fill(sum);
+            }
+            for (v, sum) in p[..slots].iter_mut().zip(&row[..slots]) {
+                *v /= sum;
+            }
+            for i in 0..tokens {
+                let probs = &p[i * tokens..][..tokens];
                 let out = &mut mixed[i * d + h * hd..][..hd];
                 let blocks = hd / LANES;
                 // SAFETY: block c covers channels 16c..16c + 16 of this head in `out` and in
@@ -153,7 +163,7 @@ unsafe fn attend<V: Lanes16>(qkv: &[f32], mixed: &mut [f32], tokens: usize, head
                 unsafe {
                     for c in 0..blocks {
                         let mut acc = V::zero();
-                        for (j, p) in probs[..tokens].iter().enumerate() {
+                        for (j, p) in probs.iter().enumerate() {
                             acc = V::add(acc, V::mul(V::splat(*p), V::load(at(j, 2, h).as_ptr().add(c * LANES))));
                         }
                         acc.store(out.as_mut_ptr().add(c * LANES));
@@ -161,7 +171,7 @@ unsafe fn attend<V: Lanes16>(qkv: &[f32], mixed: &mut [f32], tokens: usize, head
                 }
                 for (c, o) in out.iter_mut().enumerate().skip(blocks * LANES) {
                     let mut acc = 0.0f32;
-                    for (j, p) in probs[..tokens].iter().enumerate() {
+                    for (j, p) in probs.iter().enumerate() {
                         acc += p * at(j, 2, h)[c];
                     }
                     *o = acc;
