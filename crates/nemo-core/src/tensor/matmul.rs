@@ -26,7 +26,7 @@ use super::simd::{Lanes16, Scalar16, WeightElem};
 /// `w` holds those panels of `inputs` (`W::INPUTS` per element) × 16 and `x` those tokens of
 /// `inputs`; the CPU has `V`'s features.
 #[inline(always)]
-unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(
+unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const K: usize>(
     w: &[W],
     inputs: usize,
     x: &[f32],
@@ -34,6 +34,10 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(
     t0: usize,
     prefetch: usize,
 ) -> [[V; P]; MT] {
+    // K > 0: `inputs` is known when compiling, so each token's input is a fixed offset from
+    // one pointer (with a run-time row length LLVM kept twelve row addresses in flight, a
+    // third of the loop's instructions integer adds and stack reloads beside 24 FMAs).
+    let inputs = if K > 0 { K } else { inputs };
     // SAFETY: see the contract; every offset stays inside those panels and tokens.
     unsafe {
         let mut acc = [[V::zero(); P]; MT];
@@ -117,7 +121,7 @@ unsafe fn finish<V: Lanes16, const P: usize, const MT: usize>(
 /// # Safety
 /// As `tile`.
 #[inline(always)]
-unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>(
+unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const K: usize>(
     w: &[W],
     m: &PackedRef,
     x: &[f32],
@@ -130,12 +134,12 @@ unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize>
     unsafe {
         let mut p = panels.start;
         while p + P <= panels.end {
-            let acc = tile::<V, W, P, MT>(w, m.inputs, x, p, t0, prefetch);
+            let acc = tile::<V, W, P, MT, K>(w, m.inputs, x, p, t0, prefetch);
             finish::<V, P, MT>(&acc, m, p, t0, out);
             p += P;
         }
         while p < panels.end {
-            let acc = tile::<V, W, 1, MT>(w, m.inputs, x, p, t0, 0);
+            let acc = tile::<V, W, 1, MT, K>(w, m.inputs, x, p, t0, 0);
             finish::<V, 1, MT>(&acc, m, p, t0, out);
             p += 1;
         }
@@ -171,10 +175,32 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
     }
     // SAFETY: the asserts above cover every panel and token a tile touches.
     unsafe {
-        if tokens == 1 {
-            run_tokens::<V, W, P1, 1>(w, m, x, 0, &panels, out, 0);
-            return;
+        match (tokens, m.inputs) {
+            (1, _) => run_tokens::<V, W, P1, 1, 0>(w, m, x, 0, &panels, out, 0),
+            (_, 128) => many_tokens::<V, W, P1, PM, MT, 128>(w, m, x, tokens, panels, out),
+            (_, 256) => many_tokens::<V, W, P1, PM, MT, 256>(w, m, x, tokens, panels, out),
+            (_, 512) => many_tokens::<V, W, P1, PM, MT, 512>(w, m, x, tokens, panels, out),
+            _ => many_tokens::<V, W, P1, PM, MT, 0>(w, m, x, tokens, panels, out),
         }
+    }
+}
+
+/// `matmul_panels` for more than one token; `K` as in `tile` (the widths HMD-NeMo's layers
+/// read, 128, 256 and 512, compiled each; any other at run time).
+///
+/// # Safety
+/// As `matmul_panels`, whose asserts cover every tile.
+#[inline(always)]
+unsafe fn many_tokens<V: Lanes16, W: WeightElem, const P1: usize, const PM: usize, const MT: usize, const K: usize>(
+    w: &[W],
+    m: &PackedRef,
+    x: &[f32],
+    tokens: usize,
+    panels: Range<usize>,
+    out: &mut Out,
+) {
+    // SAFETY: forwarded contract.
+    unsafe {
         // Where every weight byte feeds at least two FMAs (f32 from 8 tokens, bf16 from 4),
         // the FMAs are slow enough that the hardware prefetcher falls behind: the first token
         // tile over a panel group asks for the next group. Measured: 32 avatars' 768 × 256 GRU
@@ -200,18 +226,18 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
                 let n = tokens * (i + 1) / tiles - t;
                 let pf = if i == 0 { next_group } else { 0 };
                 match n {
-                    1 => run_tokens::<V, W, P1, 1>(w, m, x, t, &group, out, 0),
-                    2 => run_tokens::<V, W, PM, 2>(w, m, x, t, &group, out, pf),
-                    3 => run_tokens::<V, W, PM, 3>(w, m, x, t, &group, out, pf),
-                    4 => run_tokens::<V, W, PM, 4>(w, m, x, t, &group, out, pf),
-                    5 => run_tokens::<V, W, PM, 5>(w, m, x, t, &group, out, pf),
-                    6 => run_tokens::<V, W, PM, 6>(w, m, x, t, &group, out, pf),
-                    7 => run_tokens::<V, W, PM, 7>(w, m, x, t, &group, out, pf),
-                    8 => run_tokens::<V, W, PM, 8>(w, m, x, t, &group, out, pf),
-                    9 => run_tokens::<V, W, PM, 9>(w, m, x, t, &group, out, pf),
-                    10 => run_tokens::<V, W, PM, 10>(w, m, x, t, &group, out, pf),
-                    11 => run_tokens::<V, W, PM, 11>(w, m, x, t, &group, out, pf),
-                    _ => run_tokens::<V, W, PM, 12>(w, m, x, t, &group, out, pf),
+                    1 => run_tokens::<V, W, P1, 1, K>(w, m, x, t, &group, out, 0),
+                    2 => run_tokens::<V, W, PM, 2, K>(w, m, x, t, &group, out, pf),
+                    3 => run_tokens::<V, W, PM, 3, K>(w, m, x, t, &group, out, pf),
+                    4 => run_tokens::<V, W, PM, 4, K>(w, m, x, t, &group, out, pf),
+                    5 => run_tokens::<V, W, PM, 5, K>(w, m, x, t, &group, out, pf),
+                    6 => run_tokens::<V, W, PM, 6, K>(w, m, x, t, &group, out, pf),
+                    7 => run_tokens::<V, W, PM, 7, K>(w, m, x, t, &group, out, pf),
+                    8 => run_tokens::<V, W, PM, 8, K>(w, m, x, t, &group, out, pf),
+                    9 => run_tokens::<V, W, PM, 9, K>(w, m, x, t, &group, out, pf),
+                    10 => run_tokens::<V, W, PM, 10, K>(w, m, x, t, &group, out, pf),
+                    11 => run_tokens::<V, W, PM, 11, K>(w, m, x, t, &group, out, pf),
+                    _ => run_tokens::<V, W, PM, 12, K>(w, m, x, t, &group, out, pf),
                 }
                 t += n;
             }
