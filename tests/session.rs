@@ -92,3 +92,44 @@ fn reset_starts_the_stream_again() {
     let root: Vec<Vec3> = first.iter().map(|b| b.root_m).collect();
     assert!(root.iter().all(|r| r.is_finite()));
 }
+
+/// A batch steps whole frames — encoding, network, FK — exactly as each stream's own session
+/// would: streams at different points of the log, of different heights, one reset midway,
+/// spread over threads (9 streams on 2 threads: split by streams) or not.
+#[test]
+fn a_batch_of_frames_gives_every_stream_its_own_sessions_bodies() {
+    use nemo_core::model::SessionBatch;
+    let m = model();
+    let log = demo("walk-ht.nemolog");
+    let n = 9;
+    let heights = |i: usize| if i % 3 == 0 { UserHeight::Estimate } else { UserHeight::Given(1.5 + 0.05 * i as f32) };
+    let frame = |i: usize, t: usize| log.frames[(t + 17 * i) % log.frames.len()].hmd;
+    let mut want = vec![Vec::new(); n];
+    for (i, bodies) in want.iter_mut().enumerate() {
+        let mut s = Session::new(&m);
+        s.set_user_height(heights(i));
+        for t in 0..40 {
+            if i == 4 && t == 20 {
+                s.reset();
+            }
+            bodies.push(*s.step(&frame(i, t)));
+        }
+    }
+    for threads in [1, 2] {
+        let mut batch = SessionBatch::new(&m, n);
+        batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
+        for i in 0..n {
+            batch.set_user_height(i, heights(i));
+        }
+        for t in 0..40 {
+            if t == 20 {
+                batch.reset(4);
+            }
+            let frames: Vec<HmdFrame> = (0..n).map(|i| frame(i, t)).collect();
+            let bodies = batch.step(&frames).unwrap_or_else(|e| panic!("{e}"));
+            for (i, b) in bodies.iter().enumerate() {
+                assert_eq!(*b, want[i][t], "{threads} thread(s), stream {i}, frame {t}");
+            }
+        }
+    }
+}

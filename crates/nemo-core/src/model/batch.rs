@@ -21,6 +21,8 @@ pub struct BatchSizeError {
 /// Streams per thread from which a batch splits by streams (each thread steps its own
 /// contiguous share, with no synchronisation inside the frame) rather than per product.
 const STREAMS_PER_THREAD_TO_SPLIT: usize = 4;
+/// Streams per task when their signal sides are spread over the pool.
+const STREAM_TASK: usize = 8;
 
 /// Many avatars stepped together (a crowd in a game): one frame of every stream per call.
 /// Each weight row is read once for all of them, so throughput grows with the batch; each
@@ -110,18 +112,53 @@ impl<'m> SessionBatch<'m> {
     /// One 60 Hz frame of every stream, `frames[i]` for stream i → every body.
     pub fn step(&mut self, frames: &[HmdFrame]) -> Result<&[BodyPose], BatchSizeError> {
         self.check(frames.len())?;
-        for (i, (stream, frame)) in self.streams.iter_mut().zip(frames).enumerate() {
-            let (encoded, heading) = stream.encode(frame);
-            self.encoded[i] = encoded.features;
-            self.observed[i] = encoded.observed;
-            self.headings[i] = heading;
+        let Self { parts, pool, streams, encoded, observed, headings, outputs, poses, .. } = self;
+        // Each stream's signal side (encoding its frame, then FK of its body) is its own: with
+        // a pool the streams are spread over it like the network's parts, else run in order.
+        let encode = |((stream, frame), ((encoded, observed), heading)): (
+            (&mut Stream, &HmdFrame),
+            ((&mut [f32; 90], &mut [bool; 2]), &mut Pose6),
+        )| {
+            let (e, h) = stream.encode(frame);
+            (*encoded, *observed, *heading) = (e.features, e.observed, h);
+        };
+        let pose = |(((pose, out), heading), stream): (((&mut BodyPose, &NetworkOutput), &Pose6), &Stream)| {
+            *pose = body_pose_from_output(out, heading, &stream.skeleton, stream.scale);
+        };
+        let chunk = parts.first().map_or(1, |p| p.state.streams().max(1));
+        match pool.as_deref() {
+            Some(pool) => {
+                use rayon::prelude::*;
+                pool.install(|| {
+                    streams
+                        .par_iter_mut()
+                        .zip(frames)
+                        .zip(encoded.par_iter_mut().zip(observed.par_iter_mut()).zip(headings.par_iter_mut()))
+                        .with_min_len(STREAM_TASK)
+                        .for_each(encode)
+                });
+                run(parts, Some(pool), chunk, encoded, observed, outputs);
+                pool.install(|| {
+                    poses
+                        .par_iter_mut()
+                        .zip(&*outputs)
+                        .zip(&*headings)
+                        .zip(&*streams)
+                        .with_min_len(STREAM_TASK)
+                        .for_each(pose)
+                });
+            }
+            None => {
+                streams
+                    .iter_mut()
+                    .zip(frames)
+                    .zip(encoded.iter_mut().zip(observed.iter_mut()).zip(headings.iter_mut()))
+                    .for_each(encode);
+                run(parts, None, chunk, encoded, observed, outputs);
+                poses.iter_mut().zip(&*outputs).zip(&*headings).zip(&*streams).for_each(pose);
+            }
         }
-        let chunk = self.chunk();
-        run(&mut self.parts, self.pool.as_deref(), chunk, &self.encoded, &self.observed, &mut self.outputs);
-        for (i, stream) in self.streams.iter().enumerate() {
-            self.poses[i] = body_pose_from_output(&self.outputs[i], &self.headings[i], &stream.skeleton, stream.scale);
-        }
-        Ok(&self.poses)
+        Ok(poses)
     }
 
     /// Already-encoded features of every stream → the network's outputs.
