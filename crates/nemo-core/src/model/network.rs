@@ -39,6 +39,27 @@ struct Tamt {
     initial_token: Vec<f32>,
 }
 
+impl Tamt {
+    /// One hand's TAMT for `n` streams: the [head, hand] tokens of `tokens` [n, 5, 256] →
+    /// `pending` [n, 128] (the hand's token for the next frame) and `s.forecast` [n, 9].
+    fn step(&self, c: &Compute, tokens: &[f32], hand: usize, n: usize, s: &mut TamtScratch, pending: &mut [f32]) {
+        for b in 0..n {
+            let tok = &tokens[b * INPUTS * HIDDEN..][..INPUTS * HIDDEN];
+            s.input[b * 2 * HIDDEN..][..HIDDEN].copy_from_slice(&tok[..HIDDEN]);
+            s.input[b * 2 * HIDDEN + HIDDEN..][..HIDDEN].copy_from_slice(&tok[hand * HIDDEN..][..HIDDEN]);
+        }
+        self.base0.forward_tokens(c, &s.input, n, &mut s.base);
+        leaky_relu_in_place(&mut s.base, LEAKY_RELU_SLOPE);
+        self.base2.forward_tokens(c, &s.base, n, &mut s.base2);
+        leaky_relu_in_place(&mut s.base2, LEAKY_RELU_SLOPE);
+        self.to_token.forward_tokens(c, &s.base2, n, pending);
+        leaky_relu_in_place(pending, LEAKY_RELU_SLOPE);
+        self.forecaster0.forward_tokens(c, &s.base2, n, &mut s.base);
+        leaky_relu_in_place(&mut s.base, LEAKY_RELU_SLOPE);
+        self.forecaster2.forward_tokens(c, &s.base, n, &mut s.forecast);
+    }
+}
+
 /// HMD-NeMo's weights.
 #[derive(Debug, Clone)]
 pub struct HmdNemo {
@@ -117,14 +138,39 @@ pub(crate) struct Scratch {
     /// [n, 5, 256]
     tokens: Vec<f32>,
     gru: GruScratch,
+    /// One stream's gate pre-activations of all five GRUs, [2, 5, 768] (gi, then gh), for the
+    /// one-split path; empty for batches.
+    gates: Vec<f32>,
     encoder: EncoderScratch,
-    /// [n, 512] each.
+    /// [n, 512]: the decoder's hidden layer.
     wide: Vec<f32>,
-    wide2: Vec<f32>,
-    wide3: Vec<f32>,
-    /// [n, 9] and [n, 135].
-    forecast: Vec<f32>,
+    /// Each hand's TAMT buffers (the two hands run side by side on a pool).
+    tamt: [TamtScratch; 2],
+    /// [n, 135].
     pose: Vec<f32>,
+}
+
+/// One hand's TAMT buffers for `n` streams.
+#[derive(Debug, Clone)]
+struct TamtScratch {
+    /// [n, 512]: the [head, hand] tokens.
+    input: Vec<f32>,
+    /// [n, 256] each: the base MLP's two layers, then the forecaster's hidden layer.
+    base: Vec<f32>,
+    base2: Vec<f32>,
+    /// [n, 9].
+    forecast: Vec<f32>,
+}
+
+impl TamtScratch {
+    fn new(n: usize) -> Self {
+        Self {
+            input: vec![0.0; n * 2 * HIDDEN],
+            base: vec![0.0; n * 256],
+            base2: vec![0.0; n * 256],
+            forecast: vec![0.0; n * FORECAST],
+        }
+    }
 }
 
 impl Scratch {
@@ -136,11 +182,10 @@ impl Scratch {
             x: vec![0.0; INPUTS * n * EMBED],
             tokens: vec![0.0; n * INPUTS * HIDDEN],
             gru: GruScratch::new(HIDDEN, n),
+            gates: vec![0.0; if n == 1 { 2 * INPUTS * 3 * HIDDEN } else { 0 }],
             encoder: EncoderScratch::new(n, INPUTS, HIDDEN, FEED_FORWARD),
             wide: vec![0.0; n * 512],
-            wide2: vec![0.0; n * 512],
-            wide3: vec![0.0; n * 512],
-            forecast: vec![0.0; n * FORECAST],
+            tamt: [TamtScratch::new(n), TamtScratch::new(n)],
             pose: vec![0.0; n * OUTPUT],
         }
     }
@@ -302,9 +347,27 @@ impl HmdNemo {
                 }
             }
         }
-        for (i, cell) in self.gru.iter().enumerate() {
-            let x = &s.x[i * n * EMBED..][..n * EMBED];
-            cell.step(c, x, &mut state.hidden[i * n * HIDDEN..][..n * HIDDEN], n, &mut s.gru);
+        if n == 1 && c.threads > 1 {
+            // One stream on several threads: the ten gate products in one split, not ten.
+            let (gi, gh) = s.gates.split_at_mut(INPUTS * 3 * HIDDEN);
+            let jobs = self
+                .gru
+                .iter()
+                .zip(s.x.chunks_exact(EMBED).zip(state.hidden.chunks_exact(HIDDEN)))
+                .zip(gi.chunks_exact_mut(3 * HIDDEN).zip(gh.chunks_exact_mut(3 * HIDDEN)))
+                .flat_map(|((cell, (x, h)), (gi, gh))| cell.gate_jobs(x, h, gi, gh));
+            c.vectors(jobs);
+            let (gi, gh) = s.gates.split_at(INPUTS * 3 * HIDDEN);
+            for (cell, (h, (gi, gh))) in self.gru.iter().zip(
+                state.hidden.chunks_exact_mut(HIDDEN).zip(gi.chunks_exact(3 * HIDDEN).zip(gh.chunks_exact(3 * HIDDEN))),
+            ) {
+                cell.update(c, h, gi, gh);
+            }
+        } else {
+            for (i, cell) in self.gru.iter().enumerate() {
+                let x = &s.x[i * n * EMBED..][..n * EMBED];
+                cell.step(c, x, &mut state.hidden[i * n * HIDDEN..][..n * HIDDEN], n, &mut s.gru);
+            }
         }
         // Tokens [n, 5, 256] from the input-major hidden states.
         for b in 0..n {
@@ -319,29 +382,26 @@ impl HmdNemo {
                 t.encoder_layers.push(s.tokens.clone());
             }
         }
-        // TAMT per hand: base MLP of [head, hand] tokens → next token and forecast.
-        for (k, t) in self.tamt.iter().enumerate() {
-            let hand = k + 1;
-            for b in 0..n {
-                let tok = &s.tokens[b * INPUTS * HIDDEN..][..INPUTS * HIDDEN];
-                s.wide2[b * 2 * HIDDEN..][..HIDDEN].copy_from_slice(&tok[..HIDDEN]);
-                s.wide2[b * 2 * HIDDEN + HIDDEN..][..HIDDEN].copy_from_slice(&tok[hand * HIDDEN..][..HIDDEN]);
-            }
-            let base = &mut s.wide[..n * 256];
-            t.base0.forward_tokens(c, &s.wide2[..n * 2 * HIDDEN], n, base);
-            leaky_relu_in_place(base, LEAKY_RELU_SLOPE);
-            let b2 = &mut s.wide3[..n * 256];
-            t.base2.forward_tokens(c, base, n, b2);
-            leaky_relu_in_place(b2, LEAKY_RELU_SLOPE);
-            let pending = &mut state.pending[k * n * EMBED..][..n * EMBED];
-            t.to_token.forward_tokens(c, b2, n, pending);
-            leaky_relu_in_place(pending, LEAKY_RELU_SLOPE);
-            let f = &mut s.wide[..n * 256];
-            t.forecaster0.forward_tokens(c, b2, n, f);
-            leaky_relu_in_place(f, LEAKY_RELU_SLOPE);
-            t.forecaster2.forward_tokens(c, f, n, &mut s.forecast[..n * FORECAST]);
+        // TAMT per hand: base MLP of [head, hand] tokens → next token and forecast. The two
+        // hands are independent: where products would be split over threads, the hands run
+        // side by side instead (one join for all ten products, not one per product).
+        let (pending0, pending1) = state.pending.split_at_mut(n * EMBED);
+        let [s0, s1] = &mut s.tamt;
+        let tokens = &s.tokens;
+        if c.threads > 1 {
+            let half = Compute::new(c.path, c.threads / 2);
+            let rest = Compute::new(c.path, c.threads - c.threads / 2);
+            rayon::join(
+                || self.tamt[0].step(&half, tokens, 1, n, s0, pending0),
+                || self.tamt[1].step(&rest, tokens, 2, n, s1, pending1),
+            );
+        } else {
+            self.tamt[0].step(c, tokens, 1, n, s0, pending0);
+            self.tamt[1].step(c, tokens, 2, n, s1, pending1);
+        }
+        for (k, sk) in s.tamt.iter().enumerate() {
             for (b, o) in out.iter_mut().enumerate() {
-                o.forecast[k].copy_from_slice(&s.forecast[b * FORECAST..][..FORECAST]);
+                o.forecast[k].copy_from_slice(&sk.forecast[b * FORECAST..][..FORECAST]);
             }
         }
         let d = &mut s.wide[..n * 512];

@@ -4,7 +4,7 @@
 //! `h' = (1 − z) ⊙ n + z ⊙ h`.
 
 use super::{Linear, Scope};
-use crate::tensor::compute::Compute;
+use crate::tensor::compute::{Compute, VectorJob};
 use crate::tensor::elementwise::gru_update_on;
 
 /// Rows from which the gates are worth spreading over threads.
@@ -65,6 +65,23 @@ impl GruCell {
         } else {
             h.chunks_exact_mut(n).zip(gi.chunks_exact(3 * n).zip(gh.chunks_exact(3 * n))).for_each(gates);
         }
+    }
+
+    /// One row's two gate products as jobs for [`Compute::vectors`]: x [input] → gi [3·hidden],
+    /// h [hidden] → gh [3·hidden]; then [`GruCell::update`].
+    pub fn gate_jobs<'a>(
+        &'a self,
+        x: &'a [f32],
+        h: &'a [f32],
+        gi: &'a mut [f32],
+        gh: &'a mut [f32],
+    ) -> [VectorJob<'a>; 2] {
+        [VectorJob { m: self.ih.view(), x, y: gi }, VectorJob { m: self.hh.view(), x: h, y: gh }]
+    }
+
+    /// h ← GRU update of one row from its gate pre-activations.
+    pub fn update(&self, c: &Compute, h: &mut [f32], gi: &[f32], gh: &[f32]) {
+        gru_update_on(c.path, h, gi, gh);
     }
 
     /// The same cell with bf16 weights.

@@ -51,6 +51,11 @@ impl Linear {
         c.linear(&self.packed.view(), x, tokens, y);
     }
 
+    /// The packed weights, for several products in one [`Compute::vectors`] call.
+    pub fn view(&self) -> crate::tensor::packed::PackedRef<'_> {
+        self.packed.view()
+    }
+
     /// Bytes of weights one product reads, for the memory-bandwidth floor.
     pub fn weight_bytes(&self) -> usize {
         self.packed.weight_bytes()

@@ -30,6 +30,25 @@ pub struct Compute {
     pub threads: usize,
 }
 
+/// Products one `Compute::vectors` call can take.
+pub const MAX_VECTOR_JOBS: usize = 16;
+
+/// One single-token product for [`Compute::vectors`]: `y = W x + b`, x [in], y [out].
+#[derive(Debug)]
+pub struct VectorJob<'a> {
+    pub m: PackedRef<'a>,
+    pub x: &'a [f32],
+    pub y: &'a mut [f32],
+}
+
+/// A job's share of panels and the outputs they write.
+struct Share<'a> {
+    m: PackedRef<'a>,
+    x: &'a [f32],
+    y: &'a mut [f32],
+    panels: Range<usize>,
+}
+
 thread_local! {
     /// Per-thread partial outputs of a row split over several tokens (grown once).
     static PARTIAL: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
@@ -74,6 +93,62 @@ impl Compute {
                 // Re-entered from a stolen job on this thread: a buffer of its own.
                 Err(_) => scatter(&mut vec![0.0; tokens * outputs]),
             });
+        }
+    }
+}
+
+impl Compute {
+    /// Independent single-token products, split over the threads once for all of them: each
+    /// thread computes its share of every product's panels. One split per product costs a
+    /// join each (a frame's five GRUs are ten products); the outputs are the same bits.
+    pub fn vectors<'a>(&self, jobs: impl IntoIterator<Item = VectorJob<'a>>) {
+        let mut shares: [Option<Share<'a>>; MAX_VECTOR_JOBS] = [const { None }; MAX_VECTOR_JOBS];
+        let mut count = 0;
+        for job in jobs {
+            assert!(count < MAX_VECTOR_JOBS, "vectors: more than {MAX_VECTOR_JOBS} products");
+            assert!(
+                job.x.len() == job.m.inputs && job.y.len() == job.m.outputs,
+                "vectors: x is not [in] or y not [out]"
+            );
+            let panels = 0..job.m.panels();
+            shares[count] = Some(Share { m: job.m, x: job.x, y: job.y, panels });
+            count += 1;
+        }
+        split_vectors(self.path, self.threads, &mut shares[..count]);
+    }
+}
+
+fn split_vectors(path: Path, threads: usize, shares: &mut [Option<Share>]) {
+    if threads > 1 {
+        let (mut left, mut right): ([Option<Share>; MAX_VECTOR_JOBS], [Option<Share>; MAX_VECTOR_JOBS]) =
+            ([const { None }; MAX_VECTOR_JOBS], [const { None }; MAX_VECTOR_JOBS]);
+        for (i, slot) in shares.iter_mut().enumerate() {
+            let Some(s) = slot.take() else { continue };
+            match cut_panels(&s.panels, threads) {
+                Some(mid) => {
+                    let (ya, yb) = s.y.split_at_mut(outputs_of(&s.m, &(s.panels.start..mid)).len());
+                    left[i] = Some(Share { m: s.m, x: s.x, y: ya, panels: s.panels.start..mid });
+                    right[i] = Some(Share { m: s.m, x: s.x, y: yb, panels: mid..s.panels.end });
+                }
+                None => left[i] = Some(s),
+            }
+        }
+        let n = shares.len();
+        rayon::join(
+            || split_vectors(path, threads / 2, &mut left[..n]),
+            || split_vectors(path, threads - threads / 2, &mut right[..n]),
+        );
+    } else {
+        for s in shares.iter_mut().flatten() {
+            let rows = outputs_of(&s.m, &s.panels);
+            matmul_panels_on(
+                path,
+                &s.m,
+                s.x,
+                1,
+                s.panels.clone(),
+                &mut Out { y: s.y, token_stride: rows.len(), first_row: rows.start },
+            );
         }
     }
 }

@@ -365,6 +365,38 @@ mod tests {
         }
     }
 
+    /// Several single-token products in one split: each output as its own product gives it.
+    #[test]
+    fn joined_vector_products_are_each_product_alone() {
+        use super::super::compute::{Compute, VectorJob};
+        use crate::tensor::packed::PackedMatrix;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().expect("a thread pool");
+        let shapes = [(128, 768), (256, 768), (3, 32), (512, 135), (256, 9)];
+        let mats: Vec<PackedMatrix> = shapes
+            .iter()
+            .enumerate()
+            .map(|(i, (k, o))| PackedMatrix::from_rows(&data(k * o, 20 + i as u32), &data(*o, 30 + i as u32), *o, *k))
+            .collect();
+        let xs: Vec<Vec<f32>> = shapes.iter().enumerate().map(|(i, (k, _))| data(*k, 40 + i as u32)).collect();
+        for path in Path::available() {
+            let want: Vec<Vec<f32>> = mats
+                .iter()
+                .zip(&xs)
+                .map(|(m, x)| {
+                    let mut y = vec![0.0; m.outputs()];
+                    Compute::serial(path).linear(&m.view(), x, 1, &mut y);
+                    y
+                })
+                .collect();
+            for threads in 1..=4 {
+                let mut ys: Vec<Vec<f32>> = mats.iter().map(|m| vec![f32::NAN; m.outputs()]).collect();
+                let jobs = mats.iter().zip(&xs).zip(ys.iter_mut()).map(|((m, x), y)| VectorJob { m: m.view(), x, y });
+                pool.install(|| Compute::new(path, threads).vectors(jobs));
+                assert_eq!(ys, want, "{path:?}, {threads} threads");
+            }
+        }
+    }
+
     #[test]
     fn matmul_equals_matvec_per_token() {
         let (w, x, bias) = (data(12 * 37, 3), data(5 * 37, 4), data(12, 5));
