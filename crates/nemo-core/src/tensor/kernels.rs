@@ -258,16 +258,7 @@ pub(crate) fn matmul_panels_on(
 mod tests {
     use super::*;
 
-    fn data(n: usize, seed: u32) -> Vec<f32> {
-        // A small LCG: deterministic inputs with mixed signs and magnitudes.
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                ((s >> 8) as f32 / (1 << 24) as f32 - 0.5) * 4.0
-            })
-            .collect()
-    }
+    use crate::tensor::test_data as data;
 
     #[test]
     fn every_path_gives_the_same_bits() {

@@ -37,6 +37,7 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const
     // K > 0: `inputs` is known when compiling, so each token's input is a fixed offset from
     // one pointer (with a run-time row length LLVM kept twelve row addresses in flight, a
     // third of the loop's instructions integer adds and stack reloads beside 24 FMAs).
+    debug_assert!(K == 0 || K == inputs, "tile compiled for {K} inputs called with {inputs}");
     let inputs = if K > 0 { K } else { inputs };
     // SAFETY: see the contract; every offset stays inside those panels and tokens.
     unsafe {

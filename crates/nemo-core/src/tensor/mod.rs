@@ -15,6 +15,18 @@ pub mod packed;
 pub mod rows;
 mod simd;
 
+/// Deterministic test inputs in [−2, 2): a small LCG, mixed signs and magnitudes.
+#[cfg(test)]
+pub(crate) fn test_data(n: usize, seed: u32) -> Vec<f32> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            ((s >> 8) as f32 / (1 << 24) as f32 - 0.5) * 4.0
+        })
+        .collect()
+}
+
 /// A contiguous, row-major f32 tensor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tensor {

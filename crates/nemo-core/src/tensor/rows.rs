@@ -265,15 +265,7 @@ mod x86 {
 mod tests {
     use super::*;
 
-    fn data(n: usize, seed: u32) -> Vec<f32> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                ((s >> 8) as f32 / (1 << 24) as f32 - 0.5) * 4.0
-            })
-            .collect()
-    }
+    use crate::tensor::test_data as data;
 
     #[test]
     fn layer_norm_is_the_same_bits_on_every_path_and_right() {
