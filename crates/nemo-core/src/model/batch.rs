@@ -125,7 +125,7 @@ impl<'m> SessionBatch<'m> {
         let pose = |(((pose, out), heading), stream): (((&mut BodyPose, &NetworkOutput), &Pose6), &Stream)| {
             *pose = body_pose_from_output(out, heading, &stream.skeleton, stream.scale);
         };
-        let chunk = parts.first().map_or(1, |p| p.state.streams().max(1));
+        let chunk = chunk_of(parts);
         match pool.as_deref() {
             Some(pool) => {
                 use rayon::prelude::*;
@@ -174,14 +174,18 @@ impl<'m> SessionBatch<'m> {
         Ok(&self.outputs)
     }
 
-    /// Streams per part: every part but the last holds this many.
     fn chunk(&self) -> usize {
-        self.parts.first().map_or(1, |p| p.state.streams().max(1))
+        chunk_of(&self.parts)
     }
 
     fn check(&self, given: usize) -> Result<(), BatchSizeError> {
         if given == self.streams.len() { Ok(()) } else { Err(BatchSizeError { streams: self.streams.len(), given }) }
     }
+}
+
+/// Streams per part: every part but the last holds this many.
+fn chunk_of(parts: &[Engine]) -> usize {
+    parts.first().map_or(1, |p| p.state.streams().max(1))
 }
 
 /// One frame of every stream: each part steps its `chunk` of the streams (side by side in

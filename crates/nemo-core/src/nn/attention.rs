@@ -4,7 +4,6 @@
 
 use super::{Linear, Scope};
 use crate::tensor::compute::Compute;
-pub use crate::tensor::rows::MAX_TOKENS;
 use crate::tensor::rows::attend_on;
 
 #[derive(Debug, Clone)]
@@ -46,7 +45,6 @@ impl MultiheadAttention {
     ) {
         let (d, hd) = (self.d, self.d / self.heads);
         let scale = 1.0 / (hd as f32).sqrt();
-        assert!(tokens <= MAX_TOKENS, "attention over {tokens} tokens (at most {MAX_TOKENS})");
         let rows = sequences * tokens;
         self.in_proj.forward_tokens(c, x, rows, &mut s.qkv[..rows * 3 * d]);
         let (qkv, mixed) = (&s.qkv[..rows * 3 * d], &mut s.mixed[..rows * d]);

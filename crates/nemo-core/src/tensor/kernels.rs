@@ -1,12 +1,13 @@
 //! Kernel paths, dot products, and the entry points of the matrix products, each in one fixed
 //! accumulation order on every path.
 //!
-//! Dot products (LayerNorm's sums, attention scores): element i is accumulated, with a fused
-//! multiply-add, into lane `i mod 16` of 16 partial sums (elements past the last whole block
-//! of 16 go to lanes 0, 1, … in order); the lanes are then summed by a fixed tree (8 pairs, 4,
-//! 2, 1). The scalar path does exactly that with `f32::mul_add`; AVX2 keeps the 16 lanes in
-//! two registers and AVX-512 in one, and FMA rounds once like `mul_add`, so every path gives
-//! the same bits. Matrix products (`matmul.rs`): each output is one FMA chain over its inputs
+//! Dot products (LayerNorm's sums, attention scores; `rows.rs`, re-exported here as `dot_on`):
+//! element i is accumulated, with a fused multiply-add, into lane `i mod 16` of 16 partial sums
+//! (elements past the last whole block of 16 go to lanes 0, 1, … in order, the block
+//! zero-padded); the lanes are then summed by a fixed tree (8 pairs, 4, 2, 1, `reduce`). The
+//! portable path does exactly that with `f32::mul_add`; AVX2 keeps the 16 lanes in two
+//! registers and AVX-512 in one, and FMA rounds once like `mul_add`, so every path gives the
+//! same bits. Matrix products (`matmul.rs`): each output is one FMA chain over its inputs
 //! in order, then + bias.
 //! Blocking several rows or tokens together (`matmul.rs`), or splitting rows or tokens over
 //! threads (`compute.rs`), never changes a single dot product's order.
@@ -107,100 +108,7 @@ pub(crate) fn reduce(acc: &[f32; LANES]) -> f32 {
     a[0]
 }
 
-#[inline]
-fn tail(acc: &mut [f32; LANES], a: &[f32], b: &[f32]) {
-    for (l, (x, y)) in a.iter().zip(b).enumerate() {
-        acc[l] = x.mul_add(*y, acc[l]);
-    }
-}
-
-fn dot_scalar(a: &[f32], b: &[f32]) -> f32 {
-    let mut acc = [0.0f32; LANES];
-    let blocks = a.len() / LANES;
-    for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
-        for l in 0..LANES {
-            acc[l] = ca[l].mul_add(cb[l], acc[l]);
-        }
-    }
-    tail(&mut acc, &a[blocks * LANES..], &b[blocks * LANES..]);
-    reduce(&acc)
-}
-
-/// The last partial block, zero-padded to 16 lanes: a lane never written is +0 and
-/// `fma(0, 0, lane) = lane` (see `matmul.rs`), so this equals `tail` on the stored lanes.
-#[inline(always)]
-fn padded_tail(a: &[f32], b: &[f32]) -> ([f32; LANES], [f32; LANES]) {
-    let (mut pa, mut pb) = ([0.0f32; LANES], [0.0f32; LANES]);
-    pa[..a.len()].copy_from_slice(a);
-    pb[..b.len()].copy_from_slice(b);
-    (pa, pb)
-}
-
-/// `reduce` on 8 lanes already summed pairwise (i, i + 8): the rest of the same tree in
-/// registers — (i, i + 4), (i, i + 2), (0, 1).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn reduce8_avx(s8: std::arch::x86_64::__m256) -> f32 {
-    use std::arch::x86_64::*;
-    let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
-    let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
-    _mm_cvtss_f32(_mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2)))
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn dot_avx2(a: &[f32], b: &[f32]) -> f32 {
-    use std::arch::x86_64::*;
-    let blocks = a.len() / LANES;
-    let (ta, tb) = padded_tail(&a[blocks * LANES..], &b[blocks * LANES..]);
-    // SAFETY: every load reads 8 floats inside a 16-float chunk of `a`/`b` or of the padded
-    // tail. The caller checked AVX2 and FMA.
-    unsafe {
-        let (mut lo, mut hi) = (_mm256_setzero_ps(), _mm256_setzero_ps());
-        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)).chain(std::iter::once((&ta[..], &tb[..]))) {
-            lo = _mm256_fmadd_ps(_mm256_loadu_ps(ca.as_ptr()), _mm256_loadu_ps(cb.as_ptr()), lo);
-            hi = _mm256_fmadd_ps(_mm256_loadu_ps(ca.as_ptr().add(8)), _mm256_loadu_ps(cb.as_ptr().add(8)), hi);
-        }
-        // Tree step (i, i + 8): lanes 0–7 plus lanes 8–15.
-        reduce8_avx(_mm256_add_ps(lo, hi))
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-fn dot_avx512(a: &[f32], b: &[f32]) -> f32 {
-    use std::arch::x86_64::*;
-    let blocks = a.len() / LANES;
-    let (ta, tb) = padded_tail(&a[blocks * LANES..], &b[blocks * LANES..]);
-    // SAFETY: every load reads one whole 16-float chunk of `a`/`b` or of the padded tail. The
-    // caller checked AVX-512 F/VL/BW/DQ (which imply AVX2).
-    unsafe {
-        let mut v = _mm512_setzero_ps();
-        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)).chain(std::iter::once((&ta[..], &tb[..]))) {
-            v = _mm512_fmadd_ps(_mm512_loadu_ps(ca.as_ptr()), _mm512_loadu_ps(cb.as_ptr()), v);
-        }
-        // Tree step (i, i + 8): the low eight lanes plus the high eight.
-        reduce8_avx(_mm256_add_ps(_mm512_castps512_ps256(v), _mm512_extractf32x8_ps::<1>(v)))
-    }
-}
-
-/// `a · b` on `path`. Panics if the lengths differ (a programming error: layers check shapes
-/// when they are built).
-#[inline]
-pub fn dot_on(path: Path, a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len(), "dot of unequal lengths");
-    match path {
-        Path::Scalar => dot_scalar(a, b),
-        // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
-        #[cfg(target_arch = "x86_64")]
-        Path::Avx2Fma => unsafe { dot_avx2(a, b) },
-        #[cfg(target_arch = "x86_64")]
-        Path::Avx512 => unsafe { dot_avx512(a, b) },
-        // LayerNorm and attention dot products are short; the portable order is the order.
-        #[cfg(target_arch = "aarch64")]
-        Path::Neon => dot_scalar(a, b),
-    }
-}
+pub use super::rows::dot_on;
 
 /// `y[o] = bias[o] + W[o, :] · x` for W row-major [out, in] (PyTorch's `nn.Linear` layout),
 /// in the products' order (`matmul.rs`). Packs `w` on every call: for tests and one-offs;
@@ -259,19 +167,6 @@ mod tests {
     use super::*;
 
     use crate::tensor::test_data as data;
-
-    #[test]
-    fn every_path_gives_the_same_bits() {
-        for n in [0, 1, 7, 15, 16, 17, 31, 128, 255, 256, 1000] {
-            let (a, b) = (data(n, 1), data(n, 2));
-            let want = dot_on(Path::Scalar, &a, &b);
-            for path in Path::available() {
-                assert_eq!(dot_on(path, &a, &b).to_bits(), want.to_bits(), "n = {n}, {path:?}");
-            }
-            let exact: f64 = a.iter().zip(&b).map(|(x, y)| f64::from(*x) * f64::from(*y)).sum();
-            assert!((f64::from(want) - exact).abs() < 1e-4 * (1.0 + exact.abs()), "n = {n}");
-        }
-    }
 
     /// The products' order, written out: one `mul_add` chain per output from +0, then + bias.
     fn chain(w: &[f32], x: &[f32]) -> f32 {

@@ -19,30 +19,49 @@ use super::simd::{Lanes16, Scalar16};
 /// Tokens one sequence may hold (HMD-NeMo has five).
 pub const MAX_TOKENS: usize = 16;
 
-/// `Σ a[i]·b[i]` in the dot products' order. (A length that is a multiple of 16 skips the
-/// empty padded block, whose `fma(0, 0, lane)` could only turn a −0 lane into +0.)
+/// `Σ a[i]·b[i]` in the dot products' order (`kernels.rs`); with `b` None, `Σ a[i]` as the
+/// dot product with ones (`fma(a, 1, acc)` is the correctly rounded `acc + a`). A length that
+/// is a multiple of 16 skips the empty padded block, whose `fma(0, 0, lane)` could only turn a
+/// −0 lane into +0.
 ///
 /// # Safety
 /// The CPU has `V`'s features.
 #[inline(always)]
-unsafe fn dot<V: Lanes16>(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
+unsafe fn dot_or_sum<V: Lanes16>(a: &[f32], b: Option<&[f32]>) -> f32 {
+    assert!(b.is_none_or(|b| b.len() == a.len()), "dot of unequal lengths");
     let blocks = a.len() / LANES;
     // SAFETY: block i reads a[16i..16i + 16] inside `a`/`b`; the tail reads padded arrays.
     unsafe {
         let mut acc = V::zero();
         for i in 0..blocks {
-            acc = V::fma(V::load(a.as_ptr().add(i * LANES)), V::load(b.as_ptr().add(i * LANES)), acc);
+            let w = match b {
+                Some(b) => V::load(b.as_ptr().add(i * LANES)),
+                None => V::splat(1.0),
+            };
+            acc = V::fma(V::load(a.as_ptr().add(i * LANES)), w, acc);
         }
         let rest = a.len() - blocks * LANES;
         if rest > 0 {
             let (mut ta, mut tb) = ([0.0f32; LANES], [0.0f32; LANES]);
             ta[..rest].copy_from_slice(&a[blocks * LANES..]);
-            tb[..rest].copy_from_slice(&b[blocks * LANES..]);
+            match b {
+                Some(b) => tb[..rest].copy_from_slice(&b[blocks * LANES..]),
+                None => tb[..rest].fill(1.0),
+            }
             acc = V::fma(V::load(ta.as_ptr()), V::load(tb.as_ptr()), acc);
         }
         acc.sum_tree()
     }
+}
+
+/// `Σ a[i]·b[i]` in the dot products' order.
+///
+/// # Safety
+/// The CPU has `V`'s features.
+#[inline(always)]
+unsafe fn dot<V: Lanes16>(a: &[f32], b: &[f32]) -> f32 {
+    // SAFETY: forwarded contract.
+    unsafe { dot_or_sum::<V>(a, Some(b)) }
 }
 
 /// `y[i] = f(x[i])` for the 16-lane `f` and, lane by lane, the scalar `g` doing the same
@@ -75,30 +94,15 @@ unsafe fn map_in_place<V: Lanes16>(
 #[inline(always)]
 unsafe fn layer_norm<V: Lanes16>(x: &mut [f32], residual: Option<&[f32]>, weight: &[f32], bias: &[f32], eps: f32) {
     let d = weight.len();
-    let ones = [1.0f32; LANES];
     for (r, row) in x.chunks_exact_mut(d).enumerate() {
         let n = d as f32;
-        // SAFETY: forwarded contract; `ones` covers one block, reused for every block.
+        // SAFETY: forwarded contract.
         unsafe {
             if let Some(res) = residual {
                 let res = &res[r * d..][..d];
                 map_in_place::<V>(row, |v, i| V::add(v, V::load(res.as_ptr().add(i))), |v, i| v + res[i]);
             }
-            let sum = {
-                let blocks = d / LANES;
-                let mut acc = V::zero();
-                for i in 0..blocks {
-                    acc = V::fma(V::load(row.as_ptr().add(i * LANES)), V::load(ones.as_ptr()), acc);
-                }
-                let rest = d - blocks * LANES;
-                if rest > 0 {
-                    let (mut tail, mut tail_ones) = ([0.0f32; LANES], [0.0f32; LANES]);
-                    tail[..rest].copy_from_slice(&row[blocks * LANES..]);
-                    tail_ones[..rest].fill(1.0);
-                    acc = V::fma(V::load(tail.as_ptr()), V::load(tail_ones.as_ptr()), acc);
-                }
-                acc.sum_tree()
-            };
+            let sum = dot_or_sum::<V>(row, None);
             let mean = sum / n;
             let m = V::splat(mean);
             map_in_place::<V>(row, |v, _| V::sub(v, m), |v, _| v - mean);
@@ -124,15 +128,15 @@ unsafe fn layer_norm<V: Lanes16>(x: &mut [f32], residual: Option<&[f32]>, weight
 #[inline(always)]
 unsafe fn attend<V: Lanes16>(qkv: &[f32], mixed: &mut [f32], tokens: usize, heads: usize, d: usize, scale: f32) {
     let hd = d / heads;
+    // One head's scores, exponentials and probabilities for every (query i, key j) at
+    // i·tokens + j, and per slot its row's maximum, then its row's sum: exp and the
+    // division run over all slots at once (25 for five tokens: two vectors, where a row at
+    // a time took five, each waiting on the one before). Slots past tokens² are computed
+    // and never read. Set up once per call, reused by every sequence and head.
+    let (mut p, mut row) = ([0.0f32; MAX_TOKENS * MAX_TOKENS], [0.0f32; MAX_TOKENS * MAX_TOKENS]);
+    let slots = (tokens * tokens).next_multiple_of(LANES);
     for (qkv, mixed) in qkv.chunks_exact(tokens * 3 * d).zip(mixed.chunks_exact_mut(tokens * d)) {
         let at = |t: usize, part: usize, h: usize| &qkv[t * 3 * d + part * d + h * hd..][..hd];
-        // One head's scores, exponentials and probabilities for every (query i, key j) at
-        // i·tokens + j, and per slot its row's maximum, then its row's sum: exp and the
-        // division run over all slots at once (25 for five tokens: two vectors, where a row at
-        // a time took five, each waiting on the one before). Slots past tokens² are computed
-        // and never read.
-        let (mut p, mut row) = ([0.0f32; MAX_TOKENS * MAX_TOKENS], [0.0f32; MAX_TOKENS * MAX_TOKENS]);
-        let slots = (tokens * tokens).next_multiple_of(LANES);
         for h in 0..heads {
             for i in 0..tokens {
                 let mut max = f32::NEG_INFINITY;
@@ -199,6 +203,12 @@ macro_rules! on_path {
     };
 }
 
+/// `a · b` on `path`, in the dot products' order. Panics if the lengths differ (a programming
+/// error: layers check shapes when they are built).
+pub fn dot_on(path: Path, a: &[f32], b: &[f32]) -> f32 {
+    on_path!(path, dot(a, b))
+}
+
 /// LayerNorm of every row of `x + residual` (or of `x`) [rows, weight.len()] into `x`, on
 /// `path`.
 pub fn layer_norm_on(path: Path, x: &mut [f32], residual: Option<&[f32]>, weight: &[f32], bias: &[f32], eps: f32) {
@@ -226,6 +236,14 @@ mod x86 {
     macro_rules! compiled_for {
         ($name:ident, $features:literal, $lanes:ty) => {
             pub(super) mod $name {
+                /// # Safety
+                /// The CPU has the features.
+                #[target_feature(enable = $features)]
+                pub(in super::super) unsafe fn dot(a: &[f32], b: &[f32]) -> f32 {
+                    // SAFETY: forwarded contract.
+                    unsafe { super::super::dot::<$lanes>(a, b) }
+                }
+
                 /// # Safety
                 /// The CPU has the features.
                 #[target_feature(enable = $features)]
@@ -266,6 +284,19 @@ mod tests {
     use super::*;
 
     use crate::tensor::test_data as data;
+
+    #[test]
+    fn every_path_gives_the_same_bits() {
+        for n in [0, 1, 7, 15, 16, 17, 31, 128, 255, 256, 1000] {
+            let (a, b) = (data(n, 1), data(n, 2));
+            let want = dot_on(Path::Scalar, &a, &b);
+            for path in Path::available() {
+                assert_eq!(dot_on(path, &a, &b).to_bits(), want.to_bits(), "n = {n}, {path:?}");
+            }
+            let exact: f64 = a.iter().zip(&b).map(|(x, y)| f64::from(*x) * f64::from(*y)).sum();
+            assert!((f64::from(want) - exact).abs() < 1e-4 * (1.0 + exact.abs()), "n = {n}");
+        }
+    }
 
     #[test]
     fn layer_norm_is_the_same_bits_on_every_path_and_right() {
