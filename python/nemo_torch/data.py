@@ -69,7 +69,7 @@ class WindowSampler:
         self.t = {k: torch.from_numpy(np.ascontiguousarray(t[k])) for k in
                   ["features_mc", "features_ht", "visible_ht", "local_rot6d", "target_root_rot6d", "target_root_m", "joints_world_m", "heading_yaw_rad", "heading_origin_m"]}
 
-    def batch(self, batch: int, ht_fraction: float = 0.5) -> dict:
+    def batch(self, batch: int, ht_fraction: float = 0.5, augment: "Augment | None" = None) -> dict:
         start = self.rng.choice(self.starts, size=batch)
         idx = torch.from_numpy(start[:, None] + np.arange(self.length)[None, :])
         n_ht = int(round(batch * ht_fraction))
@@ -77,7 +77,10 @@ class WindowSampler:
         ht[:n_ht] = True
         features = torch.where(ht[:, None, None, None], self.t["features_ht"][idx], self.t["features_mc"][idx])
         observed = torch.where(ht[:, None, None], self.t["visible_ht"][idx].bool(), torch.ones(batch, self.length, 2, dtype=torch.bool))
-        return window_targets(self.t, idx, features, observed, n_ht)
+        out = window_targets(self.t, idx, features, observed, n_ht)
+        if augment is not None:
+            out = augment.apply(out, self.rng)
+        return out
 
 
 def window_targets(t: dict, idx: torch.Tensor, features: torch.Tensor, observed: torch.Tensor, n_ht: int) -> dict:
@@ -93,6 +96,7 @@ def window_targets(t: dict, idx: torch.Tensor, features: torch.Tensor, observed:
         "heading_yaw": t["heading_yaw_rad"][idx],
         "heading_origin_m": t["heading_origin_m"][idx],
         "hands_next": t["features_mc"][idx][:, :, 1:3, 0:9],  # hands' rot6d + position, MC
+        "mc_features": t["features_mc"][idx],  # what hand drop-outs show a hand with (augment.py)
     }
 
 

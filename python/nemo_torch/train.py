@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from .augment import Augment
 from .avatarposer import WINDOW, AvatarPoser, avatarposer_input
 from .data import WindowSampler, load_prepared, validation_clips
 from .geometry import ForwardKinematics
@@ -122,6 +123,8 @@ def main(argv=None):
     ap.add_argument("--bf16", choices=["auto", "on", "off"], default="auto", help="bf16 autocast (auto: on)")
     ap.add_argument("--val-every", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--mirror", type=float, default=0.0, help="probability of mirroring a training window left-right (augment.py)")
+    ap.add_argument("--hand-dropout", type=float, default=0.0, help="probability of a new random visibility pattern per hand of an HT window (augment.py)")
     ap.add_argument("--init", help="start from these weights (a state_dict, e.g. weights/nemo.pt) when the run folder has no checkpoint")
     args = ap.parse_args(argv)
 
@@ -158,6 +161,7 @@ def main(argv=None):
     n_params = sum(p.numel() for p in model.parameters())
     print(f"{args.model}: {n_params} parameters; {len(train_clips)} train clips, {len(val_clips)} validation clips; bf16={bf16}")
 
+    augment = Augment(args.mirror, args.hand_dropout) if (args.mirror > 0 or args.hand_dropout > 0) else None
     bar = tqdm(total=args.steps, initial=step, desc=args.model, dynamic_ncols=True)
     model.train()
     while step < args.steps:
@@ -165,7 +169,7 @@ def main(argv=None):
         lr = lr_at(step, args.steps, args.lr)
         for g in opt.param_groups:
             g["lr"] = lr
-        batch = to_device(sampler.batch(args.batch, args.ht_fraction), args.device)
+        batch = to_device(sampler.batch(args.batch, args.ht_fraction, augment), args.device)
         loss, parts = step_loss(args.model, model, batch, fk, data.fps, bf16, args.device)
         opt.zero_grad(set_to_none=True)
         loss.backward()
