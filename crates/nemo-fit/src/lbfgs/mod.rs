@@ -272,7 +272,7 @@ impl<F: Real> Lbfgs<F> {
                 config.learning_rate
             };
             let gtd = dot(&self.gradient, &self.direction);
-            if !(gtd < zero) {
+            if !(gtd < zero && gtd.is_finite()) {
                 termination = Termination::NotDescentDirection;
                 break;
             }
