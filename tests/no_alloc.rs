@@ -52,7 +52,7 @@ fn stepping_allocates_nothing_after_the_first_frames() {
     for threads in [1, 2] {
         let mut session = Session::new(&model);
         session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
-        session.set_user_height(UserHeight::Estimate);
+        session.set_user_height(UserHeight::Estimate).unwrap_or_else(|e| panic!("{e}"));
         // Warm-up: with a pool, each worker grows its own per-thread buffer the first time a
         // frame lands on it.
         for f in 0..30 {

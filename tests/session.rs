@@ -60,13 +60,15 @@ fn reach_error_m(log: &TrackingLog, bodies: &[BodyPose]) -> f32 {
 fn short_and_tall_users_get_a_body_that_reaches_their_hands() {
     let m = model();
     let log = demo("walk-mc.nemolog");
-    let neutral = reach_error_m(&log, &run_log(&m, &log, UserHeight::Neutral));
+    let neutral = reach_error_m(&log, &run_log(&m, &log, UserHeight::Neutral).unwrap_or_else(|e| panic!("{e}")));
     for height in [1.55f32, 1.95] {
         let factor = height / 1.745;
         let user = scaled(&log, factor);
-        let given = reach_error_m(&user, &run_log(&m, &user, UserHeight::Given(height)));
-        let estimated = reach_error_m(&user, &run_log(&m, &user, UserHeight::Estimate));
-        let ignored = reach_error_m(&user, &run_log(&m, &user, UserHeight::Neutral));
+        let given =
+            reach_error_m(&user, &run_log(&m, &user, UserHeight::Given(height)).unwrap_or_else(|e| panic!("{e}")));
+        let estimated =
+            reach_error_m(&user, &run_log(&m, &user, UserHeight::Estimate).unwrap_or_else(|e| panic!("{e}")));
+        let ignored = reach_error_m(&user, &run_log(&m, &user, UserHeight::Neutral).unwrap_or_else(|e| panic!("{e}")));
         println!(
             "{height} m: hand reach error {:.1} cm given, {:.1} cm estimated, {:.1} cm ignoring height (neutral body on its own log: {:.1} cm)",
             given * 100.0,
@@ -107,7 +109,7 @@ fn a_batch_of_frames_gives_every_stream_its_own_sessions_bodies() {
     let mut want = vec![Vec::new(); n];
     for (i, bodies) in want.iter_mut().enumerate() {
         let mut s = Session::new(&m);
-        s.set_user_height(heights(i));
+        s.set_user_height(heights(i)).unwrap_or_else(|e| panic!("{e}"));
         for t in 0..40 {
             if i == 4 && t == 20 {
                 s.reset();
@@ -119,7 +121,7 @@ fn a_batch_of_frames_gives_every_stream_its_own_sessions_bodies() {
         let mut batch = SessionBatch::new(&m, n);
         batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
         for i in 0..n {
-            batch.set_user_height(i, heights(i));
+            batch.set_user_height(i, heights(i)).unwrap_or_else(|e| panic!("{e}"));
         }
         for t in 0..40 {
             if t == 20 {

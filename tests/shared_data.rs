@@ -201,7 +201,7 @@ fn bvh_to_log_and_back_keeps_every_frame_and_pose() {
         assert!(ga.local_rotations.iter().zip(&gb.local_rotations).all(|(x, y)| close(*x, *y)));
     }
     // Already at 60 Hz: resampling changes nothing.
-    let same = resample(&back, 60.0);
+    let same = resample(&back, 60.0).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(same.frames.len(), back.frames.len());
     assert!(
         same.frames

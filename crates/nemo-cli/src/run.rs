@@ -32,7 +32,7 @@ fn q(v: Quat) -> [f32; 4] {
 
 pub fn run(args: &Args) -> Result<()> {
     let model = HmdNemo::load(&args.weights)?;
-    let log = resample(&read_log(&args.log)?, f64::from(CANONICAL_FPS));
+    let log = resample(&read_log(&args.log)?, f64::from(CANONICAL_FPS))?;
     let skeleton = Skeleton::neutral();
     let mut session = Session::new(&model);
     let mut out = std::io::BufWriter::new(

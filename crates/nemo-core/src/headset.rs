@@ -60,6 +60,60 @@ pub struct HmdFrame {
     pub right_hand: Option<Pose6>,
 }
 
+/// The farthest a tracked pose may be from the stage origin [m]: beyond it the position is
+/// a runtime's garbage (an uninitialised pose, a unit error), not a room.
+pub const MAX_POSE_DISTANCE_M: f32 = 1e4;
+
+/// Quaternions whose norm is this close to 1 are used exactly as given (what every runtime
+/// and nemo's own readers deliver), so good input keeps its bits.
+pub const UNIT_AS_IS: f32 = 1e-3;
+
+/// Quaternions whose norm is off 1 by more than [`UNIT_AS_IS`] but at most this much are
+/// renormalised (rounding by a recorder or network layer); beyond it the pose is refused.
+pub const UNIT_RENORMALISE: f32 = 1e-2;
+
+/// Why a pose from the headset cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PoseFault {
+    #[error("the pose holds NaN or infinity")]
+    NotFinite,
+    #[error("the rotation is not a unit quaternion (norm {0})")]
+    NotUnit(f32),
+    #[error("the position is {0} m from the stage origin")]
+    TooFar(f32),
+}
+
+/// The pose if it can be used as it is or after renormalising its quaternion.
+pub fn checked_pose(pose: &Pose6) -> Result<Pose6, PoseFault> {
+    if !pose.rotation.is_finite() || !pose.position_m.is_finite() {
+        return Err(PoseFault::NotFinite);
+    }
+    let distance = pose.position_m.length();
+    if !(distance <= MAX_POSE_DISTANCE_M) {
+        return Err(PoseFault::TooFar(distance));
+    }
+    let norm = pose.rotation.length();
+    let off = (norm - 1.0).abs();
+    if off <= UNIT_AS_IS {
+        Ok(*pose)
+    } else if off <= UNIT_RENORMALISE {
+        Ok(Pose6 { rotation: pose.rotation / norm, position_m: pose.position_m })
+    } else {
+        Err(PoseFault::NotUnit(norm))
+    }
+}
+
+/// A frame made usable: a hand whose pose cannot be used counts as not tracked (the model
+/// has mask tokens for exactly that); a head that cannot be used makes the frame unusable
+/// (`Err`: the session then holds, see `Session::step`).
+pub fn checked_frame(frame: &HmdFrame) -> Result<HmdFrame, PoseFault> {
+    Ok(HmdFrame {
+        head: checked_pose(&frame.head)?,
+        left_hand: frame.left_hand.and_then(|h| checked_pose(&h).ok()),
+        right_hand: frame.right_hand.and_then(|h| checked_pose(&h).ok()),
+    })
+}
+
 /// What a headset would report for a body whose joints are at `world` with both hands
 /// tracked.
 pub fn hmd_frame_from_body(world: &[JointWorld; JOINT_COUNT]) -> HmdFrame {

@@ -2,6 +2,7 @@
 //! its retargeting onto NeMo-22, the headset signal HMD-NeMo consumes, and dataset
 //! preparation for training.
 
+mod bounded;
 pub mod bvh;
 pub mod checkpoint;
 pub mod dataset;
@@ -17,3 +18,5 @@ pub mod rotation;
 pub mod skeleton;
 pub mod tensor;
 pub mod visibility;
+
+pub(crate) use bounded::read_bounded;

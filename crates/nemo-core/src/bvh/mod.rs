@@ -14,7 +14,10 @@ mod parse;
 
 use glam::{Quat, Vec3};
 
-pub use parse::{BvhError, parse_bvh, read_bvh};
+pub use parse::{
+    BVH_FRAME_TIME_RANGE_S, BvhError, MAX_BVH_BYTES, MAX_BVH_DEPTH, MAX_BVH_DURATION_S, MAX_BVH_JOINTS, parse_bvh,
+    read_bvh,
+};
 
 /// One channel of a joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

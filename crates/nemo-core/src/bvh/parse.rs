@@ -17,18 +17,46 @@ pub struct BvhError {
     pub message: String,
 }
 
+/// The largest BVH file `read_bvh` reads (512 MiB: hours of a 70-joint rig at 120 Hz).
+/// Parsing holds the text and its tokens, about four times the file's size.
+pub const MAX_BVH_BYTES: u64 = 512 << 20;
+
+/// The deepest joint nesting accepted (the parser recurses per level). Real rigs are under
+/// 20 deep (hips → spine ×3 → neck → head; hips → shoulder → arm → hand → finger ×3).
+pub const MAX_BVH_DEPTH: usize = 64;
+
+/// The most joints accepted: full-body rigs with fingers and face have a few hundred.
+pub const MAX_BVH_JOINTS: usize = 2048;
+
+/// The frame time must lie in this range [s]: 10 kHz to 1 Hz. Motion is resampled to 60 Hz
+/// after reading, so the frame time bounds how many frames one recorded frame becomes.
+pub const BVH_FRAME_TIME_RANGE_S: (f32, f32) = (1e-4, 1.0);
+
+/// The longest motion accepted [s] (frames × frame time): 24 hours. Resampled to 60 Hz it is
+/// 5.2 M poses; a header declaring more is refused before anything is allocated for it.
+pub const MAX_BVH_DURATION_S: f64 = 86_400.0;
+
 /// Read and parse a BVH file.
 pub fn read_bvh(path: &Path) -> Result<Bvh, BvhError> {
-    let text = std::fs::read_to_string(path).map_err(|e| BvhError {
-        path: path.display().to_string(),
-        line: 0,
-        message: format!("cannot read file: {e}"),
+    let whole = |message: String| BvhError { path: path.display().to_string(), line: 0, message };
+    let bytes = crate::read_bounded(path, MAX_BVH_BYTES).map_err(whole)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count() + 1;
+        BvhError {
+            path: path.display().to_string(),
+            line,
+            message: format!("not UTF-8 text (invalid byte at offset {at})"),
+        }
     })?;
     parse_bvh(&text, &path.display().to_string())
 }
 
-/// Parse BVH text; `origin` names it in errors (a path, or e.g. `<memory>`).
+/// Parse BVH text; `origin` names it in errors (a path, or e.g. `<memory>`). A UTF-8
+/// byte-order mark, CRLF line ends, tabs and blank lines are accepted (Windows exporters
+/// write them).
 pub fn parse_bvh(text: &str, origin: &str) -> Result<Bvh, BvhError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut p = Parser { origin, tokens: tokenize(text), pos: 0, last_line: text.lines().count().max(1) };
     p.parse()
 }
@@ -111,7 +139,7 @@ impl<'a> Parser<'a> {
         }
         let mut joints = Vec::new();
         let mut channel_count = 0;
-        self.joint(None, &mut joints, &mut channel_count)?;
+        self.joint(None, 0, &mut joints, &mut channel_count)?;
         if let Some(t) = self.tokens.get(self.pos)
             && !t.text.eq_ignore_ascii_case("MOTION")
         {
@@ -137,6 +165,25 @@ impl<'a> Parser<'a> {
         if frame_time_s <= 0.0 {
             return Err(self.error(time_line, format!("frame time must be positive, found {frame_time_s}")));
         }
+        let (shortest, longest) = BVH_FRAME_TIME_RANGE_S;
+        if !(shortest..=longest).contains(&frame_time_s) {
+            return Err(self.error(
+                time_line,
+                format!("frame time {frame_time_s} s is outside [{shortest}, {longest}] s (10 kHz to 1 Hz)"),
+            ));
+        }
+        let duration_s = frames as f64 * f64::from(frame_time_s);
+        if duration_s > MAX_BVH_DURATION_S {
+            return Err(self.error(
+                frames_line,
+                format!(
+                    "the header declares {frames} frames of {frame_time_s} s ({:.0} hours), more than the {} hours \
+                     this reader accepts",
+                    duration_s / 3600.0,
+                    MAX_BVH_DURATION_S / 3600.0
+                ),
+            ));
+        }
         let values = self.frames(frames, channel_count, &joints)?;
         Ok(Bvh { joints, frame_time_s, channel_count, values })
     }
@@ -144,10 +191,17 @@ impl<'a> Parser<'a> {
     fn joint(
         &mut self,
         parent: Option<usize>,
+        depth: usize,
         joints: &mut Vec<BvhJoint>,
         channel_count: &mut usize,
     ) -> Result<(), BvhError> {
         let name_line = self.line();
+        if depth >= MAX_BVH_DEPTH {
+            return Err(self.error(name_line, format!("joints nested more than {MAX_BVH_DEPTH} deep")));
+        }
+        if joints.len() >= MAX_BVH_JOINTS {
+            return Err(self.error(name_line, format!("more than {MAX_BVH_JOINTS} joints")));
+        }
         let name = self.next("a joint name")?.text;
         if name == "{" {
             return Err(self.error(name_line, "expected a joint name before '{'"));
@@ -192,7 +246,7 @@ impl<'a> Parser<'a> {
             let t = self.next("'JOINT', 'End Site' or '}'")?;
             match t.text {
                 "}" => return Ok(()),
-                s if s.eq_ignore_ascii_case("JOINT") => self.joint(Some(index), joints, channel_count)?,
+                s if s.eq_ignore_ascii_case("JOINT") => self.joint(Some(index), depth + 1, joints, channel_count)?,
                 s if s.eq_ignore_ascii_case("End") => {
                     let site = self.next("'Site'")?;
                     if !site.text.eq_ignore_ascii_case("Site") {
@@ -217,7 +271,9 @@ impl<'a> Parser<'a> {
     }
 
     fn frames(&mut self, frames: usize, channel_count: usize, joints: &[BvhJoint]) -> Result<Vec<f32>, BvhError> {
-        let mut values = Vec::with_capacity(frames * channel_count);
+        // Never trust the header's count for the allocation: the values still to come bound it.
+        let remaining = self.tokens.len().saturating_sub(self.pos);
+        let mut values = Vec::with_capacity(frames.saturating_mul(channel_count).min(remaining));
         let channel_label = |k: usize| -> String {
             joints.iter().find(|j| k >= j.first_channel && k < j.first_channel + j.channels.len()).map_or_else(
                 || format!("channel {k}"),

@@ -253,3 +253,59 @@ fn unreadable_file_is_an_error_naming_it() {
     let e = super::read_bvh(std::path::Path::new("/nonexistent/clip.bvh")).expect_err("missing file");
     assert!(e.to_string().starts_with("/nonexistent/clip.bvh:0: cannot read file"), "{e}");
 }
+
+// Bounds: what a well-formed header may declare never decides what is allocated.
+
+#[test]
+fn a_billion_declared_frames_are_refused_before_any_allocation() {
+    let (line, message) = err(&with_line(22, "Frames: 1000000000"));
+    assert_eq!(line, 22);
+    assert!(message.contains("1000000000 frames") && message.contains("hours"), "{message}");
+    // Within the duration bound but far beyond the file: the frames present bound the memory.
+    let (line, message) = err(&with_line(22, "Frames: 2000000"));
+    assert_eq!(line, 25);
+    assert!(message.contains("truncated motion"), "{message}");
+}
+
+#[test]
+fn frame_times_outside_10_khz_to_1_hz_are_refused() {
+    for time in ["1e-9", "1e30", "5"] {
+        let (line, message) = err(&with_line(23, &format!("Frame Time: {time}")));
+        assert_eq!(line, 23, "{time}");
+        assert!(message.contains("outside"), "{time}: {message}");
+    }
+}
+
+#[test]
+fn deep_nesting_is_refused_without_exhausting_the_stack() {
+    let depth = 100_000;
+    let mut text = String::from("HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 0\n");
+    for i in 0..depth {
+        text.push_str(&format!("JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 0\n"));
+    }
+    text.push_str(&"}\n".repeat(depth + 1));
+    text.push_str("MOTION\nFrames: 0\nFrame Time: 0.01\n");
+    let (line, message) = err(&text);
+    assert!(message.contains("nested more than"), "{message}");
+    assert_eq!(line, 6 + 4 * (super::parse::MAX_BVH_DEPTH - 1), "{message}");
+}
+
+#[test]
+fn too_many_joints_are_refused() {
+    let mut text = String::from("HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 0\n");
+    for i in 0..3000 {
+        text.push_str(&format!("JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 0\n}}\n"));
+    }
+    text.push_str("}\nMOTION\nFrames: 0\nFrame Time: 0.01\n");
+    let (_, message) = err(&text);
+    assert!(message.contains("more than 2048 joints"), "{message}");
+}
+
+#[test]
+fn a_byte_order_mark_crlf_tabs_and_trailing_blank_lines_are_accepted() {
+    let windows = format!("\u{feff}{}\r\n\r\n", VALID.replace('\n', "\r\n").replace("  ", "\t"));
+    assert_eq!(
+        parse_bvh(&windows, "clip.bvh").unwrap_or_else(|e| panic!("{e}")),
+        parse_bvh(VALID, "x").expect("valid")
+    );
+}

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use crate::nn::WeightStore;
 
-pub use pickle::PickleError;
+pub use pickle::{MAX_PICKLE_DEPTH, MAX_PICKLE_RECALLED, PickleError, TensorRef, read_state_dict};
 
 /// A checkpoint that could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -25,16 +25,32 @@ pub enum CheckpointError {
     Tensor { path: String, name: String, why: String },
 }
 
+/// The largest checkpoint `load_weights` reads (2 GiB; HMD-NeMo's f32 weights are ~10 MB).
+/// Everything a checkpoint declares — tensor shapes, storage lengths, the pickle's structures
+/// — is then bounded by the bytes actually present (see `pickle.rs` for its own limits).
+pub const MAX_CHECKPOINT_BYTES: u64 = 2 << 30;
+
 /// Read a state_dict from a `.pt`/`.pth` (`torch.save` zip) or `.safetensors` file, chosen by
 /// its first bytes (a zip starts with `PK\x03\x04`).
 pub fn load_weights(path: &Path) -> Result<WeightStore, CheckpointError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| CheckpointError::Io { path: path.display().to_string(), why: e.to_string() })?;
+    let bytes = crate::read_bounded(path, MAX_CHECKPOINT_BYTES).map_err(|why| CheckpointError::Io {
+        path: path.display().to_string(),
+        why: why.trim_start_matches("cannot read file: ").to_string(),
+    })?;
     let origin = path.display().to_string();
-    let tensors = if bytes.starts_with(b"PK\x03\x04") {
-        torch_zip::read(&bytes, &origin)?
-    } else {
-        safetensors_file::read(&bytes, &origin)?
-    };
+    let tensors = weights_from_bytes(&bytes, &origin)?;
     Ok(WeightStore::new(origin, tensors))
+}
+
+/// The tensors of a checkpoint held in memory (`origin` names it in errors): what
+/// `load_weights` reads, and the fuzz targets' entry point.
+pub fn weights_from_bytes(
+    bytes: &[u8],
+    origin: &str,
+) -> Result<std::collections::BTreeMap<String, crate::tensor::Tensor>, CheckpointError> {
+    if bytes.starts_with(b"PK\x03\x04") {
+        torch_zip::read(bytes, origin)
+    } else {
+        safetensors_file::read(bytes, origin)
+    }
 }

@@ -12,8 +12,22 @@
 //! APPEND, APPENDS, BINPUT, LONG_BINPUT, MEMOIZE, BINGET, LONG_BINGET, BININT, BININT1,
 //! BININT2, LONG1, BINFLOAT, BINUNICODE, SHORT_BINUNICODE, BINUNICODE8, SHORT_BINSTRING,
 //! BINSTRING, NONE, NEWTRUE, NEWFALSE.
+//!
+//! Bounded: values nest at most [`MAX_PICKLE_DEPTH`] deep (a state_dict needs 5; deeper is
+//! refused before the nesting could exhaust the stack in a recursive clone, comparison or
+//! drop), and memo stores and recalls — which copy a value — copy at most
+//! [`MAX_PICKLE_RECALLED`] values in all, so a "billion laughs" pickle that doubles a list
+//! through the memo at every step is refused instead of growing exponentially. Every other
+//! opcode adds at most one value, so memory is otherwise bounded by the pickle's length.
 
 use std::collections::HashMap;
+
+/// The deepest nesting of tuples, lists and dicts accepted.
+pub const MAX_PICKLE_DEPTH: usize = 32;
+
+/// The most values memo stores and recalls may copy in all (a state_dict of N tensors
+/// copies about 20 N: 4 M allows 200 k tensors, and bounds the copies to ~200 MB).
+pub const MAX_PICKLE_RECALLED: usize = 1 << 22;
 
 /// Globals the unpickler recognises, each given a fixed meaning; nothing else may appear.
 pub const ALLOWED_GLOBALS: [(&str, &str); 7] = [
@@ -81,7 +95,7 @@ enum Value {
 
 /// Interpret `data.pkl`: the state_dict's (name, tensor) pairs in file order.
 pub fn read_state_dict(bytes: &[u8]) -> Result<Vec<(String, TensorRef)>, PickleError> {
-    let mut m = Machine { bytes, pos: 0, stack: Vec::new(), memo: HashMap::new() };
+    let mut m = Machine { bytes, pos: 0, stack: Vec::new(), memo: HashMap::new(), copied: 0 };
     let value = m.run()?;
     let Value::Dict(items) = value else {
         return Err(m.err("the pickle is not a dict of tensors (a state_dict)".into()));
@@ -118,11 +132,49 @@ struct Machine<'a> {
     pos: usize,
     stack: Vec<Value>,
     memo: HashMap<u32, Value>,
+    /// Values copied by memo stores and recalls so far (bounded by MAX_PICKLE_RECALLED).
+    copied: usize,
+}
+
+/// A value's size in values (itself and all it holds) and its depth (a scalar's is 1).
+/// Recursion is bounded: every value on the stack or in the memo is at most
+/// MAX_PICKLE_DEPTH deep (checked where containers are built, `Machine::nest`).
+fn extent(v: &Value) -> (usize, usize) {
+    let fold = |(n, d): (usize, usize), x: &Value| {
+        let (xn, xd) = extent(x);
+        (n.saturating_add(xn), d.max(xd + 1))
+    };
+    match v {
+        Value::Tuple(items) | Value::List(items) => items.iter().fold((1, 1), fold),
+        Value::Dict(pairs) => pairs.iter().flat_map(|(k, v)| [k, v]).fold((1, 1), fold),
+        _ => (1, 1),
+    }
 }
 
 impl Machine<'_> {
     fn err(&self, message: String) -> PickleError {
         PickleError { offset: self.pos, message }
+    }
+
+    /// Refuse to put `items` into a container if that would nest deeper than the bound.
+    fn nest(&self, items: &[Value]) -> Result<(), PickleError> {
+        let deepest = items.iter().map(|v| extent(v).1).max().unwrap_or(0);
+        if deepest >= MAX_PICKLE_DEPTH {
+            return Err(self.err(format!("structures nested more than {MAX_PICKLE_DEPTH} deep (a state_dict needs 5)")));
+        }
+        Ok(())
+    }
+
+    /// Count a copy of `v` against the bound, then make it.
+    fn copy(&mut self, v: &Value) -> Result<Value, PickleError> {
+        self.copied = self.copied.saturating_add(extent(v).0);
+        if self.copied > MAX_PICKLE_RECALLED {
+            return Err(self.err(format!(
+                "memo stores and recalls copy more than {MAX_PICKLE_RECALLED} values (a state_dict needs a few per \
+                 tensor): refusing what would grow without bound"
+            )));
+        }
+        Ok(v.clone())
     }
 
     fn take(&mut self, n: usize) -> Result<&[u8], PickleError> {
@@ -252,6 +304,7 @@ impl Machine<'_> {
                 b')' => self.stack.push(Value::Tuple(Vec::new())),
                 b't' => {
                     let items = self.pop_mark()?;
+                    self.nest(&items)?;
                     self.stack.push(Value::Tuple(items));
                 }
                 0x85..=0x87 => {
@@ -259,6 +312,7 @@ impl Machine<'_> {
                     if self.stack.len() < n {
                         return Err(self.err("stack underflow".into()));
                     }
+                    self.nest(&self.stack[self.stack.len() - n..])?;
                     let items = self.stack.split_off(self.stack.len() - n);
                     self.stack.push(Value::Tuple(items));
                 }
@@ -369,14 +423,18 @@ impl Machine<'_> {
     }
 
     fn memoize(&mut self, k: u32) -> Result<(), PickleError> {
-        let v = self.stack.last().cloned().ok_or_else(|| self.err("memoize on an empty stack".into()))?;
-        self.memo.insert(k, v);
+        let top = self.stack.pop().ok_or_else(|| self.err("memoize on an empty stack".into()))?;
+        let v = self.copy(&top);
+        self.stack.push(top);
+        self.memo.insert(k, v?);
         Ok(())
     }
 
     fn recall(&mut self, k: u32) -> Result<(), PickleError> {
-        let v = self.memo.get(&k).cloned().ok_or_else(|| self.err(format!("memo {k} was never stored")))?;
-        self.stack.push(v);
+        let stored = self.memo.remove(&k).ok_or_else(|| self.err(format!("memo {k} was never stored")))?;
+        let v = self.copy(&stored);
+        self.memo.insert(k, stored);
+        self.stack.push(v?);
         Ok(())
     }
 
@@ -384,6 +442,7 @@ impl Machine<'_> {
         if items.len() % 2 != 0 {
             return Err(self.err("odd number of items for a dict".into()));
         }
+        self.nest(&items)?;
         let pos = self.pos;
         let Value::Dict(d) = self.top()? else {
             return Err(PickleError { offset: pos, message: "SETITEM(S) on something other than a dict".into() });
@@ -396,6 +455,7 @@ impl Machine<'_> {
     }
 
     fn list_extend(&mut self, items: Vec<Value>) -> Result<(), PickleError> {
+        self.nest(&items)?;
         let pos = self.pos;
         let Value::List(l) = self.top()? else {
             return Err(PickleError { offset: pos, message: "APPEND(S) on something other than a list".into() });
@@ -468,5 +528,64 @@ impl Machine<'_> {
             }
             (m, n) => Err(self.err(format!("refusing to call '{m}.{n}' with these arguments"))),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deep_nesting_is_refused_without_exhausting_the_stack() {
+        // `)` then a million TUPLE1: a million nested tuples from 1 MB, were it allowed.
+        let mut pickle = vec![0x80, 2, b')'];
+        pickle.extend(std::iter::repeat_n(0x85u8, 1_000_000));
+        pickle.push(b'.');
+        let e = read_state_dict(&pickle).expect_err("too deep");
+        assert!(e.message.contains("nested more than 32"), "{e}");
+        assert_eq!(e.offset, 3 + MAX_PICKLE_DEPTH, "refused at the first tuple past the bound");
+        // Nested lists through MARK … APPENDS, and dicts through SETITEM, likewise.
+        let mut pickle = vec![0x80, 2];
+        for _ in 0..100 {
+            pickle.extend([b']', b'(']);
+        }
+        pickle.push(b']');
+        pickle.extend(std::iter::repeat_n(b'e', 100));
+        let e = read_state_dict(&pickle).expect_err("too deep");
+        assert!(e.message.contains("nested more than"), "{e}");
+    }
+
+    #[test]
+    fn a_billion_laughs_through_the_memo_is_refused() {
+        // l = []; then 64 times: l = [l, l] via memo recalls: 2^64 values, were it allowed.
+        let mut pickle = vec![0x80, 2, b']', b'q', 0];
+        for i in 0..64u8 {
+            pickle.extend([b']', b'(', b'h', i, b'h', i, b'e', b'q', i + 1]);
+        }
+        pickle.push(b'.');
+        let e = read_state_dict(&pickle).expect_err("exponential");
+        assert!(e.message.contains("copy more than"), "{e}");
+        // Refused early: within about log2 of the bound's steps (each step is 9 bytes).
+        assert!(e.offset < 5 + 9 * 25, "{e}");
+    }
+
+    #[test]
+    fn every_global_but_the_listed_is_refused_by_name() {
+        for (module, name) in [("os", "system"), ("builtins", "eval"), ("subprocess", "Popen"), ("torch", "load")] {
+            let mut pickle = vec![0x80, 2, b'c'];
+            pickle.extend(format!("{module}\n{name}\n").bytes());
+            pickle.extend(b"X\x02\x00\x00\x00ls\x85R.");
+            let e = read_state_dict(&pickle).expect_err("refused");
+            assert!(e.message.contains(&format!("refusing global '{module}.{name}'")), "{e}");
+        }
+    }
+
+    #[test]
+    fn truncated_pickles_are_errors() {
+        let good = b"\x80\x02}q\x00.";
+        for n in 0..good.len() {
+            assert!(read_state_dict(&good[..n]).is_err(), "{n}");
+        }
+        assert!(read_state_dict(good).expect("an empty state_dict").is_empty());
     }
 }

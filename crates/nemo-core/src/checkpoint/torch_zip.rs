@@ -49,11 +49,15 @@ pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor
             let data = entry(&format!("{prefix}data/{}", r.storage_key))?;
             storages.insert(r.storage_key.clone(), data);
         }
-        let storage = &storages[&r.storage_key];
-        let numel: usize = r.size.iter().product();
+        let storage = storages.get(&r.storage_key).map_or(&[][..], Vec::as_slice);
+        // Checked arithmetic: the sizes, strides and offset come from the file, and a product
+        // that wraps would pass the bounds check below with a wrong length.
+        let overflow = || err(format!("size {:?} with offset {} overflows", r.size, r.offset));
+        let numel = r.size.iter().try_fold(1usize, |n, d| n.checked_mul(*d)).ok_or_else(overflow)?;
         let mut expected = vec![1usize; r.size.len()];
         for d in (0..r.size.len().saturating_sub(1)).rev() {
-            expected[d] = expected[d + 1] * r.size[d + 1];
+            // Cannot overflow where numel did not, unless a later dimension is 0 (numel 0).
+            expected[d] = expected[d + 1].saturating_mul(r.size[d + 1]);
         }
         if numel > 1 && r.stride != expected {
             return Err(err(format!(
@@ -62,8 +66,8 @@ pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor
             )));
         }
         let size = r.dtype.size();
-        let start = r.offset * size;
-        let end = start + numel * size;
+        let start = r.offset.checked_mul(size).ok_or_else(overflow)?;
+        let end = numel.checked_mul(size).and_then(|n| n.checked_add(start)).ok_or_else(overflow)?;
         let bytes = storage.get(start..end).ok_or_else(|| {
             err(format!("storage '{}' holds {} bytes, the tensor needs {start}..{end}", r.storage_key, storage.len()))
         })?;

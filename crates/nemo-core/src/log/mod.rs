@@ -15,8 +15,8 @@ mod write;
 
 pub use format::{FORMAT_NAME, FORMAT_VERSION, GroundTruthRecord, LogHeader, PoseRecord};
 pub use from_motion::log_from_motion;
-pub use read::{LogError, parse_log, read_log};
-pub use resample::resample;
+pub use read::{LogError, MAX_LOG_BYTES, MAX_TIME_S, UNIT_TOLERANCE, parse_log, read_log};
+pub use resample::{MAX_INTERPOLATED_GAP_S, MAX_RESAMPLE_RATE_HZ, ResampleError, resample};
 pub use write::{log_to_string, write_log};
 
 use crate::headset::HmdFrame;

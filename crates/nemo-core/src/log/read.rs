@@ -11,8 +11,21 @@ use crate::headset::{HmdFrame, Pose6};
 use crate::motion::Pose;
 use crate::skeleton::JOINT_COUNT;
 
-/// How far a quaternion's norm may be from 1 (float32 round trips stay far inside it).
-const UNIT_TOLERANCE: f64 = 1e-3;
+/// How far a quaternion's norm may be from 1. Within it the quaternion is renormalised: a
+/// log written with 2–4 decimals (each component off by up to 5e-3) is still a good log, and
+/// float32 round trips stay far inside it. Beyond it the quaternion is refused — it is then
+/// not rounding but a wrong field (a zero, a scaled or a half-written quaternion).
+pub const UNIT_TOLERANCE: f64 = 1e-2;
+
+/// The largest file `read_log` reads (1 GiB, about 14 hours at 60 Hz with ground truth):
+/// reading holds the text and the frames in memory, about three times the file's size.
+pub const MAX_LOG_BYTES: u64 = 1 << 30;
+
+/// Timestamps must lie in [0, MAX_TIME_S] s: a recorder counts from its start or from an
+/// epoch (Unix time, 1.8e9 s today, fits; so does OpenXR's XrTime in seconds); a negative or
+/// larger time is the trace of a sign, unit (ns written as s) or clock bug. At 1e10 s an f64
+/// still resolves 2 µs, far below a frame.
+pub const MAX_TIME_S: f64 = 1e10;
 
 /// A log that could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -28,17 +41,26 @@ pub struct LogError {
 
 /// Read a `.nemolog` file as recorded (no resampling).
 pub fn read_log(path: &Path) -> Result<TrackingLog, LogError> {
-    let text = std::fs::read_to_string(path).map_err(|e| LogError {
-        path: path.display().to_string(),
-        line: 0,
-        field: None,
-        message: format!("cannot read file: {e}"),
+    let whole = |message: String| LogError { path: path.display().to_string(), line: 0, field: None, message };
+    let bytes = crate::read_bounded(path, MAX_LOG_BYTES).map_err(whole)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count() + 1;
+        LogError {
+            path: path.display().to_string(),
+            line,
+            field: None,
+            message: format!("not UTF-8 text (invalid byte at offset {at})"),
+        }
     })?;
     parse_log(&text, &path.display().to_string())
 }
 
-/// Parse `.nemolog` text; `origin` names it in errors.
+/// Parse `.nemolog` text; `origin` names it in errors. A UTF-8 byte-order mark, CRLF line
+/// ends and blank lines (trailing ones included) are what real writers produce, and accepted.
 pub fn parse_log(text: &str, origin: &str) -> Result<TrackingLog, LogError> {
+    // Windows tools (PowerShell's Out-File, Notepad) start UTF-8 text with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, field: Option<&str>, message: String| LogError {
         path: origin.to_string(),
         line,
@@ -147,7 +169,9 @@ fn unit_quat(q: [f64; 4], field: &str) -> Result<Quat, (String, String)> {
     if !norm.is_finite() || (norm - 1.0).abs() > UNIT_TOLERANCE {
         return Err((
             field.to_string(),
-            format!("not a unit quaternion (norm {norm:.6}); expected [x, y, z, w] with norm 1"),
+            format!(
+                "not a unit quaternion (norm {norm:.6}); expected [x, y, z, w] with norm within {UNIT_TOLERANCE} of 1"
+            ),
         ));
     }
     Ok(d.normalize().as_quat())
@@ -185,6 +209,9 @@ fn ground_truth(g: &GroundTruthRecord) -> Result<Pose, (String, String)> {
 fn frame(r: &FrameRecord) -> Result<LogFrame, (String, String)> {
     if !r.t.is_finite() {
         return Err(("t".into(), format!("time {} is not finite", r.t)));
+    }
+    if !(0.0..=MAX_TIME_S).contains(&r.t) {
+        return Err(("t".into(), format!("time {} s is outside [0, {MAX_TIME_S:e}] s", r.t)));
     }
     let hmd = HmdFrame {
         head: pose(&r.head, Tracked::Head, "head")?,

@@ -75,7 +75,7 @@ fn write_then_read_gives_the_same_frames() {
 fn resampling_from_72_90_and_120_hz_lands_on_the_60_hz_poses() {
     for rate in [72.0, 90.0, 120.0] {
         let times: Vec<f64> = (0..=(2.0 * rate) as usize).map(|k| k as f64 / rate).collect();
-        let r = resample(&log_at_times(&times, Scenario::Mc), 60.0);
+        let r = resample(&log_at_times(&times, Scenario::Mc), 60.0).expect("a valid rate");
         assert_eq!(r.frames.len(), 121, "{rate} Hz");
         check_against_truth(&r, rate);
     }
@@ -85,7 +85,7 @@ fn resampling_from_72_90_and_120_hz_lands_on_the_60_hz_poses() {
 fn resampling_jittered_timestamps() {
     // 90 Hz with ±3 ms of jitter, deterministic.
     let times: Vec<f64> = (0..180).map(|k| k as f64 / 90.0 + 0.003 * ((k * 7919 % 13) as f64 / 6.0 - 1.0)).collect();
-    let r = resample(&log_at_times(&times, Scenario::Mc), 60.0);
+    let r = resample(&log_at_times(&times, Scenario::Mc), 60.0).expect("a valid rate");
     assert!((r.frames[1].time_s - r.frames[0].time_s - 1.0 / 60.0).abs() < 1e-12);
     check_against_truth(&r, 90.0);
 }
@@ -106,7 +106,7 @@ fn check_against_truth(r: &TrackingLog, rate: f64) {
 fn a_hand_missing_on_either_side_stays_missing_after_resampling() {
     let mut log = log_at_times(&[0.0, 0.05, 0.1], Scenario::Mc);
     log.frames[1].hmd.left_hand = None;
-    let r = resample(&log, 60.0);
+    let r = resample(&log, 60.0).expect("a valid rate");
     assert!(r.frames.iter().filter(|f| f.time_s > 0.0 && f.time_s < 0.1).all(|f| f.hmd.left_hand.is_none()));
     assert!(r.frames[0].hmd.left_hand.is_none(), "frame 0 interpolates toward a frame without the hand");
 }
@@ -251,4 +251,109 @@ fn ground_truth_with_the_wrong_joint_count() {
 fn unreadable_file() {
     let e = read_log(std::path::Path::new("/nonexistent/x.nemolog")).expect_err("missing");
     assert!(e.to_string().starts_with("/nonexistent/x.nemolog:0: cannot read file"), "{e}");
+}
+
+// What real writers produce, accepted.
+
+#[test]
+fn a_byte_order_mark_crlf_and_trailing_blank_lines_are_accepted() {
+    let plain = parse_log(&valid_text(), "x").expect("valid");
+    let windows = format!("\u{feff}{}\r\n\r\n\n", valid_text().replace('\n', "\r\n"));
+    let back = parse_log(&windows, "x").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(back, plain);
+}
+
+#[test]
+fn quaternions_rounded_to_few_decimals_are_renormalised() {
+    // Norm 1.005: what 2-3 decimals can leave; read as the unit quaternion it rounds.
+    let text = with_line(&valid_text(), 3, |l| {
+        let mut v: serde_json::Value = serde_json::from_str(l).unwrap_or_default();
+        v["head"]["q"] = serde_json::json!([0.0, 0.0, 0.0, 1.005]);
+        v.to_string()
+    });
+    let log = parse_log(&text, "x").unwrap_or_else(|e| panic!("{e}"));
+    assert!((log.frames[1].hmd.head.rotation.length() - 1.0).abs() < 1e-6);
+    // Norm 1.02 is beyond rounding: refused, naming the tolerance.
+    let text = with_line(&valid_text(), 3, |l| {
+        let mut v: serde_json::Value = serde_json::from_str(l).unwrap_or_default();
+        v["head"]["q"] = serde_json::json!([0.0, 0.0, 0.0, 1.02]);
+        v.to_string()
+    });
+    let e = err(&text);
+    assert_eq!((e.line, e.field.as_deref()), (3, Some("head.q")));
+    assert!(e.message.contains("0.01"), "{e}");
+}
+
+// Timestamps and bounded resampling.
+
+#[test]
+fn negative_and_absurd_times_are_refused() {
+    for (t, line) in [("-0.5", 2), ("1e12", 2)] {
+        let text = with_line(&valid_text(), line, |l| l.replacen("\"t\":0.0", &format!("\"t\":{t}"), 1));
+        let e = err(&text);
+        assert_eq!((e.line, e.field.as_deref()), (line, Some("t")), "{t}: {e}");
+    }
+}
+
+#[test]
+fn resampling_never_bridges_a_long_gap_so_its_output_is_bounded_by_its_input() {
+    // Two takes a day apart: 0.3 s of frames each; without the bound this would be 5.2 M frames.
+    let day = 86_400.0;
+    let times = [0.0, 0.1, 0.2, 0.3, day, day + 0.1, day + 0.2, day + 0.3];
+    let r = resample(&log_at_times(&times, Scenario::Mc), 60.0).expect("a valid rate");
+    assert_eq!(r.frames.len(), 19 + 19, "0.3 s at 60 Hz is 19 frames, twice");
+    assert!(r.frames[19].time_s >= day && r.frames[19].time_s < day + 1.0 / 60.0);
+    // Grid times stay on t0 + k / 60 after the gap.
+    let k = (r.frames[19].time_s - r.frames[0].time_s) * 60.0;
+    assert!((k - k.round()).abs() < 1e-3, "{k}");
+    // The worst case: every frame one gap apart over 1e9 s — one output frame per input frame
+    // at most (a lone frame between gaps lies on the grid or is dropped), not 6e10.
+    let times: Vec<f64> = (0..50).map(|k| k as f64 * 2e7).collect();
+    let r = resample(&log_at_times(&times, Scenario::Mc), 60.0).expect("a valid rate");
+    assert!(r.frames.len() <= times.len(), "{}", r.frames.len());
+    // Within the interpolated gap: bridged as before.
+    let r = resample(&log_at_times(&[0.0, 0.4], Scenario::Mc), 60.0).expect("a valid rate");
+    assert_eq!(r.frames.len(), 25);
+}
+
+#[test]
+fn resampling_refuses_rates_it_cannot_make() {
+    let log = log_at_times(&[0.0, 0.1], Scenario::Mc);
+    for rate in [0.0, -60.0, f64::NAN, f64::INFINITY, 1e9] {
+        assert!(resample(&log, rate).is_err(), "{rate}");
+    }
+}
+
+#[test]
+fn resampling_skips_frames_a_log_built_in_memory_has_out_of_order() {
+    let mut log = log_at_times(&[0.0, 0.1, 0.2, 0.3], Scenario::Mc);
+    log.frames[2].time_s = 0.05;
+    log.frames[1].time_s = f64::NAN;
+    let r = resample(&log, 60.0).expect("a valid rate");
+    assert_eq!(r.frames.len(), 19);
+    assert!(r.frames.iter().all(|f| f.hmd.head.rotation.is_finite() && f.hmd.head.position_m.is_finite()));
+}
+
+#[test]
+fn a_file_larger_than_the_bound_is_refused_before_it_is_read() {
+    let path = std::env::temp_dir().join(format!("nemo-huge-{}.nemolog", std::process::id()));
+    let file = std::fs::File::create(&path).expect("temp file");
+    // Sparse: no disk space, no memory; the reader must refuse it from its length.
+    file.set_len(MAX_LOG_BYTES + 1).expect("sparse length");
+    let e = read_log(&path).expect_err("too big");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(e.line, 0);
+    assert!(e.message.contains("more than the"), "{e}");
+}
+
+#[test]
+fn text_that_is_not_utf8_names_its_line() {
+    let path = std::env::temp_dir().join(format!("nemo-latin1-{}.nemolog", std::process::id()));
+    let mut bytes = valid_text().into_bytes();
+    let second_line = bytes.iter().position(|b| *b == b'\n').expect("lines") + 5;
+    bytes[second_line] = 0xff;
+    std::fs::write(&path, &bytes).expect("temp file");
+    let e = read_log(&path).expect_err("not UTF-8");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(e.line, 2, "{e}");
 }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use glam::{Quat, Vec3};
 
 use super::engine::{Engine, Stream, thread_pool};
-use super::session::{BodyPose, UserHeight, body_pose_from_output, rest_pose};
+use super::session::{BodyPose, MAX_THREADS, SettingError, UserHeight, body_pose_from_output, is_finite, rest_pose};
 use super::{HmdNemo, NetworkOutput};
 use crate::headset::{HmdFrame, Pose6};
 use crate::tensor::kernels::Path;
@@ -76,14 +76,16 @@ impl<'m> SessionBatch<'m> {
     /// share of the streams; otherwise each product is split. Either way the same bits.
     /// Streams keep their state across the change only when the split stays the same, so call
     /// this before the first frame.
-    pub fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
-        let threads = threads.max(1);
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), SettingError> {
+        if !(1..=MAX_THREADS).contains(&threads) {
+            return Err(SettingError::Threads(threads));
+        }
         let n = self.streams.len();
         if threads > 1 && n >= STREAMS_PER_THREAD_TO_SPLIT * threads {
             let chunk = n.div_ceil(threads);
             self.parts =
                 (0..n).step_by(chunk).map(|start| Engine::new(self.model, self.path, chunk.min(n - start))).collect();
-            self.pool = thread_pool(threads)?;
+            self.pool = thread_pool(threads).map_err(|source| SettingError::Pool { threads, source })?;
         } else {
             let mut engine = Engine::new(self.model, self.path, n);
             engine.set_threads(threads)?;
@@ -93,11 +95,12 @@ impl<'m> SessionBatch<'m> {
         Ok(())
     }
 
-    /// Stream `i`'s user height (`i` out of range: nothing happens).
-    pub fn set_user_height(&mut self, i: usize, height: UserHeight) {
-        if let Some(s) = self.streams.get_mut(i) {
-            s.set_user_height(height);
-        }
+    /// Stream `i`'s user height; a height out of range, or `i` out of range, is an error.
+    pub fn set_user_height(&mut self, i: usize, height: UserHeight) -> Result<(), SettingError> {
+        let streams = self.streams.len();
+        let s = self.streams.get_mut(i).ok_or(SettingError::Stream { index: i, streams })?;
+        s.set_user_height(height.checked()?);
+        Ok(())
     }
 
     /// Start stream `i` over (`i` out of range: nothing happens).
@@ -119,11 +122,22 @@ impl<'m> SessionBatch<'m> {
             (&mut Stream, &HmdFrame),
             ((&mut [f32; 90], &mut [bool; 2]), &mut Pose6),
         )| {
-            let (e, h) = stream.encode(frame);
+            // The session's input policy (unusable hands untracked, an unusable head held, a
+            // restart after a teleport or a long hold: the network state in `restart_states`).
+            let admitted = stream.admit(frame);
+            if admitted.restart {
+                stream.restart();
+                stream.restart_pending = true;
+            }
+            let (e, h) = stream.encode(&admitted.frame);
             (*encoded, *observed, *heading) = (e.features, e.observed, h);
         };
         let pose = |(((pose, out), heading), stream): (((&mut BodyPose, &NetworkOutput), &Pose6), &Stream)| {
-            *pose = body_pose_from_output(out, heading, &stream.skeleton, stream.scale);
+            // Never a NaN body: a non-finite output keeps the stream's previous body.
+            let body = body_pose_from_output(out, heading, &stream.skeleton, stream.scale);
+            if is_finite(&body) {
+                *pose = body;
+            }
         };
         let chunk = chunk_of(parts);
         match pool.as_deref() {
@@ -137,6 +151,7 @@ impl<'m> SessionBatch<'m> {
                         .with_min_len(STREAM_TASK)
                         .for_each(encode)
                 });
+                restart_states(parts, streams, chunk);
                 run(parts, Some(pool), chunk, encoded, observed, outputs);
                 pool.install(|| {
                     poses
@@ -154,6 +169,7 @@ impl<'m> SessionBatch<'m> {
                     .zip(frames)
                     .zip(encoded.iter_mut().zip(observed.iter_mut()).zip(headings.iter_mut()))
                     .for_each(encode);
+                restart_states(parts, streams, chunk);
                 run(parts, None, chunk, encoded, observed, outputs);
                 poses.iter_mut().zip(&*outputs).zip(&*headings).zip(&*streams).for_each(pose);
             }
@@ -184,6 +200,17 @@ impl<'m> SessionBatch<'m> {
 }
 
 /// Streams per part: every part but the last holds this many.
+/// The network state of every stream whose signal side restarted this frame starts afresh.
+fn restart_states(parts: &mut [Engine], streams: &mut [Stream], chunk: usize) {
+    for (i, s) in streams.iter_mut().enumerate() {
+        if std::mem::take(&mut s.restart_pending)
+            && let Some(part) = parts.get_mut(i / chunk)
+        {
+            part.state.reset(i % chunk);
+        }
+    }
+}
+
 fn chunk_of(parts: &[Engine]) -> usize {
     parts.first().map_or(1, |p| p.state.streams().max(1))
 }

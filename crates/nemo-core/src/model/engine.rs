@@ -5,9 +5,9 @@
 use std::sync::Arc;
 
 use super::network::{BatchState, Scratch};
-use super::session::{HEIGHT_ESTIMATE_FRAMES, UserHeight};
+use super::session::{HEIGHT_ESTIMATE_FRAMES, MAX_THREADS, SettingError, UserHeight};
 use super::{HmdNemo, NetworkOutput, Trace};
-use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder};
+use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder, checked_frame};
 use crate::skeleton::Skeleton;
 use crate::tensor::compute::Compute;
 use crate::tensor::kernels::Path;
@@ -23,6 +23,40 @@ pub(crate) struct Stream {
     pub(crate) neutral: Skeleton,
     pub(crate) skeleton: Skeleton,
     pub(crate) encoder: SignalEncoder,
+    /// The last frame whose head could be used, and how many frames since it was held.
+    pub(crate) last_good: Option<HmdFrame>,
+    pub(crate) held: usize,
+    pub(crate) faults: FaultCounts,
+    /// Set when `admit` restarted the signal side inside a batch: its network state must follow.
+    pub(crate) restart_pending: bool,
+}
+
+/// Frames a stream holds its last good frame for before it restarts at the next good one
+/// (0.5 s at 60 Hz: past that the state describes a body that has moved on).
+pub const MAX_HELD_FRAMES: usize = 30;
+
+/// How far the headset may move between two frames before the stream restarts [m]: 1 m in
+/// a 60 Hz frame is 60 m/s, no person's head; it is a teleport or a re-centred stage.
+pub const MAX_HEAD_STEP_M: f32 = 1.0;
+
+/// What the fault policy has done to a stream so far (`Session::faults`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FaultCounts {
+    /// Frames whose head could not be used: the last good frame was fed instead.
+    pub held_frames: u64,
+    /// Hand poses that could not be used and counted as untracked.
+    pub dropped_hands: u64,
+    /// Frames skipped by `Session::step_at` for time not moving forward.
+    pub skipped_frames: u64,
+    /// Restarts: after a teleport, a long hold, a time gap or a non-finite output.
+    pub restarts: u64,
+}
+
+/// What [`Stream::admit`] decided for a frame.
+pub(crate) struct Admitted {
+    pub(crate) frame: HmdFrame,
+    /// Forget the stream's past before encoding it.
+    pub(crate) restart: bool,
 }
 
 impl Stream {
@@ -35,6 +69,45 @@ impl Stream {
             neutral: skeleton.clone(),
             encoder: SignalEncoder::new(crate::dataset::CANONICAL_FPS),
             skeleton,
+            last_good: None,
+            held: 0,
+            faults: FaultCounts::default(),
+            restart_pending: false,
+        }
+    }
+
+    /// The fault policy for one incoming frame (DESIGN.md, "Bad input and faults"): unusable
+    /// hands count as untracked; an unusable head holds the last good frame (or, before any,
+    /// a neutral standing headset); after more than MAX_HELD_FRAMES held frames, or a head
+    /// step over MAX_HEAD_STEP_M, the stream restarts. Good frames pass bit for bit.
+    pub(crate) fn admit(&mut self, frame: &HmdFrame) -> Admitted {
+        match checked_frame(frame) {
+            Ok(good) => {
+                let dropped = u64::from(frame.left_hand.is_some() && good.left_hand.is_none())
+                    + u64::from(frame.right_hand.is_some() && good.right_hand.is_none());
+                self.faults.dropped_hands += dropped;
+                let jumped = self
+                    .last_good
+                    .is_some_and(|p| p.head.position_m.distance(good.head.position_m) > MAX_HEAD_STEP_M * self.scale);
+                let restart = jumped || self.held > MAX_HELD_FRAMES;
+                self.faults.restarts += u64::from(restart);
+                self.held = 0;
+                self.last_good = Some(good);
+                Admitted { frame: good, restart }
+            }
+            Err(_) => {
+                self.held += 1;
+                self.faults.held_frames += 1;
+                let standing = || HmdFrame {
+                    head: Pose6 {
+                        rotation: glam::Quat::IDENTITY,
+                        position_m: glam::Vec3::new(0.0, 1.62 * self.scale, 0.0),
+                    },
+                    left_hand: None,
+                    right_hand: None,
+                };
+                Admitted { frame: self.last_good.unwrap_or_else(standing), restart: false }
+            }
         }
     }
 
@@ -52,8 +125,15 @@ impl Stream {
         self.skeleton = self.neutral.scaled(scale);
     }
 
+    /// Forget the motion (velocities) but not the user: what a fault restart does.
+    pub(crate) fn restart(&mut self) {
+        self.encoder.reset();
+    }
+
     pub(crate) fn reset(&mut self) {
         self.encoder.reset();
+        self.last_good = None;
+        self.held = 0;
         if self.height == UserHeight::Estimate {
             self.estimate_frames = 0;
             self.set_scale(1.0);
@@ -118,8 +198,11 @@ impl<'m> Engine<'m> {
         }
     }
 
-    pub(crate) fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
-        self.pool = thread_pool(threads)?;
+    pub(crate) fn set_threads(&mut self, threads: usize) -> Result<(), SettingError> {
+        if !(1..=MAX_THREADS).contains(&threads) {
+            return Err(SettingError::Threads(threads));
+        }
+        self.pool = thread_pool(threads).map_err(|source| SettingError::Pool { threads, source })?;
         self.compute = Compute::new(self.compute.path, threads);
         Ok(())
     }

@@ -4,7 +4,7 @@
 
 use glam::{Quat, Vec3};
 
-use super::engine::{Engine, Stream};
+use super::engine::{Engine, FaultCounts, Stream};
 use super::{HmdNemo, NetworkOutput, OUTPUT, Trace};
 use crate::fk::forward_kinematics;
 use crate::headset::{HmdFrame, Pose6};
@@ -41,12 +41,52 @@ pub enum UserHeight {
 /// Frames over which `UserHeight::Estimate` looks for the standing headset height.
 pub const HEIGHT_ESTIMATE_FRAMES: usize = 60;
 
+/// The user heights `UserHeight::Given` accepts [m], exclusive: a small child to beyond the
+/// tallest person measured. Outside it the number is a unit or input error.
+pub const USER_HEIGHT_RANGE_M: (f32, f32) = (0.5, 2.6);
+
+/// The most threads a session or batch accepts (a pool of its own per session).
+pub const MAX_THREADS: usize = 256;
+
+/// The longest time between two frames `Session::step_at` carries the stream across [s];
+/// after a longer gap it restarts (the same bound as resampling's, `log::MAX_INTERPOLATED_GAP_S`).
+pub const MAX_STREAM_GAP_S: f64 = crate::log::MAX_INTERPOLATED_GAP_S;
+
+/// A setting out of its range: refused, never replaced by a default.
+#[derive(Debug, thiserror::Error)]
+pub enum SettingError {
+    #[error("user height {0} m: must be between {lo} and {hi} m", lo = USER_HEIGHT_RANGE_M.0, hi = USER_HEIGHT_RANGE_M.1)]
+    UserHeight(f32),
+    #[error("{0} threads: must be from 1 to {MAX_THREADS}")]
+    Threads(usize),
+    #[error("cannot start a pool of {threads} threads: {source}")]
+    Pool { threads: usize, source: rayon::ThreadPoolBuildError },
+    #[error("stream {index} of a batch of {streams}")]
+    Stream { index: usize, streams: usize },
+    #[error(transparent)]
+    Resample(#[from] crate::log::ResampleError),
+}
+
+impl UserHeight {
+    /// The height if it is in range (`Estimate` and `Neutral` always are).
+    pub fn checked(self) -> Result<Self, SettingError> {
+        match self {
+            Self::Given(h) if !(h > USER_HEIGHT_RANGE_M.0 && h < USER_HEIGHT_RANGE_M.1) => {
+                Err(SettingError::UserHeight(h))
+            }
+            other => Ok(other),
+        }
+    }
+}
+
 /// One avatar's stream.
 #[derive(Debug, Clone)]
 pub struct Session<'m> {
     engine: Engine<'m>,
     stream: Stream,
     pose: BodyPose,
+    /// The time of the last frame `step_at` took.
+    last_time_s: Option<f64>,
 }
 
 impl<'m> Session<'m> {
@@ -57,18 +97,26 @@ impl<'m> Session<'m> {
     /// A session on a given kernel path (tests compare paths; engines use `new`).
     pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
         let stream = Stream::new();
-        Self { engine: Engine::new(model, path, 1), pose: rest_pose(&stream.skeleton), stream }
+        Self { engine: Engine::new(model, path, 1), pose: rest_pose(&stream.skeleton), stream, last_time_s: None }
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
-    /// default, runs on the caller's thread). Results are the same bits at any count.
-    pub fn set_threads(&mut self, threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+    /// default, runs on the caller's thread). Results are the same bits at any count. 0 or
+    /// more than [`MAX_THREADS`] is an error.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), SettingError> {
         self.engine.set_threads(threads)
     }
 
-    /// Set the user's height (takes effect at once; `reset` keeps it).
-    pub fn set_user_height(&mut self, height: UserHeight) {
-        self.stream.set_user_height(height);
+    /// Set the user's height (takes effect at once; `reset` keeps it). A given height outside
+    /// [`USER_HEIGHT_RANGE_M`] is an error and changes nothing.
+    pub fn set_user_height(&mut self, height: UserHeight) -> Result<(), SettingError> {
+        self.stream.set_user_height(height.checked()?);
+        Ok(())
+    }
+
+    /// What the fault policy has done so far (held frames, dropped hands, skips, restarts).
+    pub fn faults(&self) -> FaultCounts {
+        self.stream.faults
     }
 
     /// The scale in use: user height / 1.745 m.
@@ -80,14 +128,61 @@ impl<'m> Session<'m> {
     pub fn reset(&mut self) {
         self.stream.reset();
         self.engine.state.reset(0);
+        self.last_time_s = None;
     }
 
-    /// One 60 Hz frame of headset data → the body.
+    /// A fault restart: the motion is forgotten, the user (height) and the clock are not.
+    fn restart(&mut self) {
+        self.stream.restart();
+        self.engine.state.reset(0);
+    }
+
+    /// One 60 Hz frame of headset data → the body. Faults follow a fixed policy (DESIGN.md,
+    /// "Bad input and faults"), and the body is never NaN: a hand with NaN, infinity, a
+    /// far-from-unit quaternion or a position beyond 10 km counts as untracked; such a head
+    /// holds the last good frame (restarting after 0.5 s of them); a head step over 1 m
+    /// restarts the stream; an output that is not finite keeps the previous body and restarts.
+    /// Good frames give exactly the bits they always did.
     pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
-        let (encoded, heading) = self.stream.encode(frame);
+        let admitted = self.stream.admit(frame);
+        if admitted.restart {
+            self.restart();
+        }
+        let (encoded, heading) = self.stream.encode(&admitted.frame);
         self.engine.run(&[encoded.features], &[encoded.observed], None);
-        self.pose = body_pose_from_output(&self.engine.outputs[0], &heading, &self.stream.skeleton, self.stream.scale);
+        let pose = body_pose_from_output(&self.engine.outputs[0], &heading, &self.stream.skeleton, self.stream.scale);
+        if is_finite(&pose) {
+            self.pose = pose;
+        } else {
+            self.stream.faults.restarts += 1;
+            self.restart();
+        }
         &self.pose
+    }
+
+    /// One frame recorded at `time_s` (any clock, seconds): `step` with the time faults
+    /// handled too. A time that is not finite or not after the previous frame's (an
+    /// out-of-order or repeated packet) is skipped — the body stays as it was; a gap longer
+    /// than [`MAX_STREAM_GAP_S`] restarts the stream first. Frames should still come at about
+    /// 60 Hz (the network's rate; resample slower or faster sources).
+    pub fn step_at(&mut self, time_s: f64, frame: &HmdFrame) -> &BodyPose {
+        match self.last_time_s {
+            _ if !time_s.is_finite() => {
+                self.stream.faults.skipped_frames += 1;
+                return &self.pose;
+            }
+            Some(last) if time_s <= last => {
+                self.stream.faults.skipped_frames += 1;
+                return &self.pose;
+            }
+            Some(last) if time_s - last > MAX_STREAM_GAP_S => {
+                self.stream.faults.restarts += 1;
+                self.restart();
+            }
+            _ => {}
+        }
+        self.last_time_s = Some(time_s);
+        self.step(frame)
     }
 
     /// One frame from already-encoded features (what `nemo prepare` writes), with its
@@ -101,6 +196,14 @@ impl<'m> Session<'m> {
         self.engine.run(std::slice::from_ref(features), &[observed], trace);
         &self.engine.outputs[0]
     }
+}
+
+/// Whether every number of a body is finite (what `step` guarantees it returns).
+pub fn is_finite(pose: &BodyPose) -> bool {
+    pose.root_m.is_finite()
+        && pose.local_rotations.iter().all(|q| q.is_finite())
+        && pose.joints_m.iter().all(|p| p.is_finite())
+        && pose.hand_forecasts.iter().all(|h| h.rotation.is_finite() && h.position_m.is_finite())
 }
 
 /// The body standing at rest on `skeleton` (what a stream shows before its first frame).
@@ -140,10 +243,14 @@ pub fn body_pose_from_output(out: &NetworkOutput, heading: &Pose6, skeleton: &Sk
 }
 
 /// A whole log through one session, offline: the body at every frame (the log resampled to
-/// 60 Hz first).
-pub fn run_log(model: &HmdNemo, log: &crate::log::TrackingLog, height: UserHeight) -> Vec<BodyPose> {
-    let log = crate::log::resample(log, f64::from(crate::dataset::CANONICAL_FPS));
+/// 60 Hz first; each frame stepped at its time, so a gap the resampling left restarts).
+pub fn run_log(
+    model: &HmdNemo,
+    log: &crate::log::TrackingLog,
+    height: UserHeight,
+) -> Result<Vec<BodyPose>, SettingError> {
+    let log = crate::log::resample(log, f64::from(crate::dataset::CANONICAL_FPS))?;
     let mut session = Session::new(model);
-    session.set_user_height(height);
-    log.frames.iter().map(|f| *session.step(&f.hmd)).collect()
+    session.set_user_height(height)?;
+    Ok(log.frames.iter().map(|f| *session.step_at(f.time_s, &f.hmd)).collect())
 }
