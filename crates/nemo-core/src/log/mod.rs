@@ -8,6 +8,7 @@
 
 mod format;
 mod from_motion;
+mod online;
 pub mod openxr;
 mod read;
 mod resample;
@@ -15,6 +16,9 @@ mod write;
 
 pub use format::{FORMAT_NAME, FORMAT_VERSION, GroundTruthRecord, LogHeader, PoseRecord};
 pub use from_motion::log_from_motion;
+pub use online::{
+    DEFAULT_MAX_GAP_S, OnlineResampler, Rejected, ResampledFrame, ResamplerStats, SESSION_RATE_HZ, parse_frame_line,
+};
 pub use read::{LogError, MAX_LOG_BYTES, MAX_TIME_S, UNIT_TOLERANCE, parse_log, read_log};
 pub use resample::{MAX_INTERPOLATED_GAP_S, MAX_RESAMPLE_RATE_HZ, ResampleError, resample};
 pub use write::{log_to_string, write_log};

@@ -1,0 +1,553 @@
+//! The window: eframe with the wgpu renderer. [`ViewerState`] holds everything and draws the
+//! UI into any `egui::Ui` (so egui_kittest drives it without a window); the 3D viewport is a
+//! paint callback whose [`SceneRenderer`] lives in egui-wgpu's callback resources, built once,
+//! and receives each frame's [`FrameData`].
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use eframe::egui;
+use eframe::egui_wgpu;
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+use nemo_core::log::read_log;
+use nemo_core::model::{HmdNemo, UserHeight};
+use nemo_core::visibility::{Frustum, Scenario};
+
+use crate::avatar::Avatar;
+use crate::engine::{BodyEngine, FitChoice, StepOutput, ViewerEngine, load_model, viewer_engine};
+use crate::live::LiveReceiver;
+use crate::playback::{Current, FPS, Player};
+use crate::render::{FrameData, OrbitCamera, SceneRenderer};
+use crate::retarget::{Retargeter, SkinPose};
+use crate::view::{HandTarget, Toggles, build_frame, hand_targets};
+
+/// What the command line asks the window to open.
+#[derive(Debug, Clone)]
+pub struct Launch {
+    pub weights: PathBuf,
+    pub avatar: PathBuf,
+    pub log: Option<PathBuf>,
+    pub listen: Option<SocketAddr>,
+    pub scenario: Option<Scenario>,
+}
+
+/// A live stream's engine and state.
+#[derive(Debug)]
+pub struct LiveState {
+    pub receiver: LiveReceiver,
+    pub engine: ViewerEngine,
+    pub scenario: Scenario,
+    pub current: Option<Current>,
+    pub frames: u64,
+}
+
+/// The whole viewer, independent of eframe.
+#[derive(Debug)]
+pub struct ViewerState {
+    model: &'static HmdNemo,
+    pub player: Option<Player<ViewerEngine>>,
+    pub live: Option<LiveState>,
+    pub avatar: Avatar,
+    pub retargeter: Retargeter,
+    pub camera: OrbitCamera,
+    pub toggles: Toggles,
+    pub playing: bool,
+    /// Playback speed (1 = real time).
+    pub speed: f32,
+    pub looping: bool,
+    /// Seconds of log time not yet stepped.
+    pending_s: f64,
+    pub status: String,
+    pub open_path: String,
+    pub given_height_m: f32,
+    frame: FrameData,
+    skin: SkinPose,
+    /// Whether a wgpu renderer is installed (false under egui_kittest without wgpu).
+    pub render_enabled: bool,
+}
+
+impl ViewerState {
+    pub fn new(model: &'static HmdNemo, avatar: Avatar) -> Result<Self> {
+        let retargeter = Retargeter::new(&avatar, &nemo_core::skeleton::Skeleton::neutral())?;
+        Ok(Self {
+            model,
+            player: None,
+            live: None,
+            avatar,
+            retargeter,
+            camera: OrbitCamera::default(),
+            toggles: Toggles::default(),
+            playing: false,
+            speed: 1.0,
+            looping: true,
+            pending_s: 0.0,
+            status: String::new(),
+            open_path: String::new(),
+            given_height_m: 1.745,
+            frame: FrameData::default(),
+            skin: SkinPose::default(),
+            render_enabled: false,
+        })
+    }
+
+    /// Open a log (errors go to the status line as well as to the caller).
+    pub fn open_log(&mut self, path: &Path) -> Result<()> {
+        let result = read_log(path)
+            .map_err(anyhow::Error::from)
+            .and_then(|log| Player::new(&log, &path.display().to_string(), viewer_engine(self.model)));
+        match result {
+            Ok(player) => {
+                self.status = format!("{}: {} frames at 60 Hz", path.display(), player.len());
+                self.open_path = path.display().to_string();
+                self.player = Some(player);
+                self.pending_s = 0.0;
+                Ok(())
+            }
+            Err(e) => {
+                self.status = format!("{e:#}");
+                Err(e)
+            }
+        }
+    }
+
+    pub fn listen(&mut self, addr: SocketAddr) -> Result<()> {
+        let receiver = LiveReceiver::bind(addr).with_context(|| format!("cannot listen on {addr}"))?;
+        self.status = format!("listening on {}", receiver.local_addr().unwrap_or(addr));
+        self.live = Some(LiveState {
+            receiver,
+            engine: viewer_engine(self.model),
+            scenario: Scenario::Ht,
+            current: None,
+            frames: 0,
+        });
+        Ok(())
+    }
+
+    /// The frame on screen: the live stream's when listening, else the log's.
+    pub fn current(&self) -> Option<Current> {
+        match &self.live {
+            Some(live) => live.current,
+            None => self.player.as_ref().and_then(|p| p.current().copied()),
+        }
+    }
+
+    /// The hand targets on screen (what the HT toggle dims).
+    pub fn hand_targets(&self) -> [Option<HandTarget>; 2] {
+        self.current().map(|c| hand_targets(&c)).unwrap_or([None, None])
+    }
+
+    /// Advance playback by `dt_s` of wall time (steps the network once per 60 Hz frame).
+    pub fn advance(&mut self, dt_s: f64) {
+        self.poll_live();
+        let Some(player) = &mut self.player else { return };
+        if !self.playing || self.live.is_some() {
+            return;
+        }
+        self.pending_s += dt_s * f64::from(self.speed);
+        // A stalled UI must not queue seconds of frames: at most a quarter second per call.
+        self.pending_s = self.pending_s.min(0.25 * f64::from(self.speed.max(1.0)));
+        while self.pending_s >= 1.0 / FPS {
+            self.pending_s -= 1.0 / FPS;
+            if player.index() + 1 >= player.len() {
+                if self.looping {
+                    player.seek(0);
+                } else {
+                    self.playing = false;
+                    break;
+                }
+            } else {
+                player.step_forward();
+            }
+        }
+    }
+
+    fn poll_live(&mut self) {
+        let Some(live) = &mut self.live else { return };
+        let frustum = Frustum::default();
+        for resampled in live.receiver.poll() {
+            let seen = frustum.apply(&resampled.hmd, live.scenario);
+            let output: StepOutput = live.engine.step(&seen);
+            live.current = Some(Current {
+                index: live.frames as usize,
+                output,
+                seen,
+                recorded: resampled.hmd,
+                ground_truth_m: None,
+            });
+            live.frames += 1;
+        }
+    }
+
+    fn sync_retargeter(&mut self) {
+        let skeleton = match (&self.live, &self.player) {
+            (Some(live), _) => live.engine.skeleton(),
+            (None, Some(p)) => p.skeleton(),
+            _ => return,
+        };
+        if (skeleton.height_m() - self.retargeter.calibrated_height_m).abs() > 1e-4 {
+            match Retargeter::new(&self.avatar, &skeleton) {
+                Ok(r) => self.retargeter = r,
+                Err(e) => self.status = e.to_string(),
+            }
+        }
+    }
+
+    /// The scene for the current frame at this aspect ratio.
+    pub fn frame_data(&mut self, aspect: f32) -> Option<FrameData> {
+        self.sync_retargeter();
+        let current = self.current()?;
+        self.camera.follow_pelvis(current.output.body.root_m);
+        let frustum = self.player.as_ref().map(|p| p.frustum).unwrap_or_default();
+        build_frame(
+            &current,
+            &self.toggles,
+            &self.retargeter,
+            &self.camera,
+            aspect,
+            &frustum,
+            &mut self.skin,
+            &mut self.frame,
+        );
+        Some(self.frame.clone())
+    }
+
+    fn keyboard(&mut self, ui: &egui::Ui) {
+        // Shortcuts only when no text field has focus.
+        if ui.ctx().memory(|m| m.focused().is_some()) {
+            return;
+        }
+        let (space, left, right, home, end, faster, slower) = ui.input(|i| {
+            (
+                i.key_pressed(egui::Key::Space),
+                i.key_pressed(egui::Key::ArrowLeft),
+                i.key_pressed(egui::Key::ArrowRight),
+                i.key_pressed(egui::Key::Home),
+                i.key_pressed(egui::Key::End),
+                i.key_pressed(egui::Key::Plus) || i.key_pressed(egui::Key::Equals),
+                i.key_pressed(egui::Key::Minus),
+            )
+        });
+        if space {
+            self.playing = !self.playing;
+        }
+        if faster {
+            self.speed = (self.speed * 2.0).min(8.0);
+        }
+        if slower {
+            self.speed = (self.speed / 2.0).max(0.125);
+        }
+        if let Some(p) = &mut self.player {
+            let i = p.index();
+            if left {
+                p.seek(i.saturating_sub(1));
+            }
+            if right {
+                p.seek(i + 1);
+            }
+            if home {
+                p.seek(0);
+            }
+            if end {
+                p.seek(p.len() - 1);
+            }
+        }
+    }
+
+    /// Draw the whole UI and advance time by the frame's `dt`.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        let dt = ui.input(|i| f64::from(i.stable_dt)).min(0.1);
+        self.advance(dt);
+        self.keyboard(ui);
+        let dropped: Vec<PathBuf> = ui.input(|i| {
+            i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty()).collect()
+        });
+        if let Some(path) = dropped.first() {
+            let _ = self.open_log(path);
+        }
+        egui::Panel::top("transport").show(ui, |ui| self.transport_ui(ui));
+        egui::Panel::left("settings").default_size(230.0).show(ui, |ui| self.settings_ui(ui));
+        egui::Panel::bottom("plots").default_size(190.0).resizable(true).show(ui, |ui| self.plots_ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui));
+        if self.playing || self.live.is_some() {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    fn transport_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let label = if self.playing { "Pause" } else { "Play" };
+            if ui.button(label).on_hover_text("Space").clicked() {
+                self.playing = !self.playing;
+            }
+            if let Some(p) = &mut self.player {
+                if ui.button("◀").on_hover_text("previous frame (←)").clicked() {
+                    let i = p.index();
+                    p.seek(i.saturating_sub(1));
+                }
+                if ui.button("▶").on_hover_text("next frame (→)").clicked() {
+                    p.step_forward();
+                }
+                let mut index = p.index();
+                let last = p.len() - 1;
+                let slider = egui::Slider::new(&mut index, 0..=last).text("frame");
+                if ui.add(slider).on_hover_text("timeline: drag to scrub").changed() {
+                    p.seek(index);
+                }
+                ui.label(format!("{:6.2} s / {:.2} s", p.time_s(), last as f64 / FPS));
+            }
+            ui.add(egui::Slider::new(&mut self.speed, 0.125..=8.0).logarithmic(true).text("speed"));
+            ui.checkbox(&mut self.looping, "loop");
+        });
+        if !self.status.is_empty() {
+            ui.label(&self.status);
+        }
+    }
+
+    fn settings_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Log");
+        ui.horizontal(|ui| {
+            ui.text_edit_singleline(&mut self.open_path);
+            if ui.button("Open").clicked() {
+                let path = PathBuf::from(self.open_path.trim());
+                let _ = self.open_log(&path);
+            }
+        });
+        ui.label("or drop a .nemolog on the window");
+        if let Some(live) = &mut self.live {
+            ui.separator();
+            ui.heading("Live (UDP)");
+            let s = &live.receiver.stats;
+            ui.label(format!(
+                "packets {}\nframes out (60 Hz) {}\nmalformed {}\nout of order {}\nrestarts {}",
+                s.packets, s.frames_out, s.malformed, s.out_of_order, s.restarts
+            ));
+            if let Some(e) = &s.last_error {
+                ui.label(egui::RichText::new(e).small());
+            }
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut live.scenario, Scenario::Mc, "MC");
+                ui.radio_value(&mut live.scenario, Scenario::Ht, "HT");
+            });
+        }
+        if let Some(p) = &mut self.player {
+            ui.separator();
+            ui.heading("Tracking");
+            let mut settings = p.settings();
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut settings.scenario, Scenario::Mc, "MC")
+                    .on_hover_text("motion controllers: always tracked");
+                ui.radio_value(&mut settings.scenario, Scenario::Ht, "HT")
+                    .on_hover_text("hand tracking: hands outside the headset's field of view are hidden");
+            });
+            ui.label("user height");
+            let estimated = matches!(settings.height, UserHeight::Estimate);
+            ui.horizontal(|ui| {
+                if ui.radio(estimated, "estimated").clicked() {
+                    settings.height = UserHeight::Estimate;
+                }
+                if ui.radio(!estimated, "given").clicked() {
+                    settings.height = UserHeight::Given(self.given_height_m);
+                }
+            });
+            if !estimated {
+                let r = ui.add(egui::Slider::new(&mut self.given_height_m, 1.2..=2.2).text("m"));
+                if r.drag_stopped() || r.lost_focus() {
+                    settings.height = UserHeight::Given(self.given_height_m);
+                }
+            }
+            let has_fit = p.engine().has_fit();
+            ui.add_enabled_ui(has_fit, |ui| {
+                egui::ComboBox::from_label("fit").selected_text(settings.fit.label()).show_ui(ui, |ui| {
+                    for choice in FitChoice::ALL {
+                        ui.selectable_value(&mut settings.fit, choice, choice.label());
+                    }
+                });
+            })
+            .response
+            .on_disabled_hover_text("the fit (nemo-fit) is not wired into this build");
+            if let Err(e) = p.set_settings(settings) {
+                self.status = format!("{e:#}");
+            }
+        }
+        ui.separator();
+        ui.heading("Show");
+        let has_gt = self.player.as_ref().is_some_and(Player::has_ground_truth);
+        ui.checkbox(&mut self.toggles.avatar, "avatar");
+        ui.add_enabled(has_gt, egui::Checkbox::new(&mut self.toggles.ground_truth, "ground truth (green)"));
+        ui.checkbox(&mut self.toggles.network, "network body (yellow)");
+        ui.checkbox(&mut self.toggles.frustum, "headset frustum");
+        ui.checkbox(&mut self.toggles.hand_targets, "hand targets");
+        ui.checkbox(&mut self.toggles.forecasts, "forecasts of hidden hands (orange)");
+        ui.checkbox(&mut self.camera.follow, "camera follows");
+        ui.separator();
+        ui.label(format!(
+            "avatar: {}\n{} ({} bones)",
+            self.avatar.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+            self.retargeter.map.preset.name(),
+            self.avatar.skeleton.joints.len()
+        ));
+        ui.label(egui::RichText::new("drag: orbit · right-drag: pan · wheel: zoom\nSpace ←/→ Home End +/-").small());
+    }
+
+    fn plots_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(p) = &self.player else {
+            ui.label("no log");
+            return;
+        };
+        let upto = p.stats.len().min(p.index() + 1);
+        let stats = &p.stats[..upto];
+        let series = |f: &dyn Fn(&crate::playback::FrameStats) -> Option<f64>| -> Vec<[f64; 2]> {
+            stats.iter().enumerate().filter_map(|(k, s)| Some([k as f64 / FPS, f(s)?])).collect()
+        };
+        let width = (ui.available_width() / 3.0 - 8.0).max(100.0);
+        ui.horizontal(|ui| {
+            Plot::new("errors").width(width).legend(Legend::default()).show(ui, |plot| {
+                plot.line(Line::new("MPJPE cm", PlotPoints::from(series(&|s| s.mpjpe_cm))));
+                plot.line(Line::new("head+hands cm", PlotPoints::from(series(&|s| s.head_hands_cm))));
+            });
+            Plot::new("visibility").width(width).legend(Legend::default()).show(ui, |plot| {
+                plot.line(Line::new(
+                    "left seen",
+                    PlotPoints::from(series(&|s| Some(f64::from(u8::from(s.visible[0]))))),
+                ));
+                plot.line(Line::new(
+                    "right seen",
+                    PlotPoints::from(series(&|s| Some(1.1 * f64::from(u8::from(s.visible[1]))))),
+                ));
+            });
+            Plot::new("compute").width(width).legend(Legend::default()).show(ui, |plot| {
+                plot.line(Line::new("network ms", PlotPoints::from(series(&|s| Some(s.network_ms)))));
+                plot.line(Line::new("fit ms", PlotPoints::from(series(&|s| Some(s.fit_ms)))));
+            });
+        });
+    }
+
+    fn viewport_ui(&mut self, ui: &mut egui::Ui) {
+        let (rect, response) = ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
+        if response.dragged_by(egui::PointerButton::Primary) {
+            let d = response.drag_delta();
+            self.camera.orbit(d.x, d.y);
+        }
+        if response.dragged_by(egui::PointerButton::Secondary) || response.dragged_by(egui::PointerButton::Middle) {
+            let d = response.drag_delta();
+            self.camera.pan(d.x, d.y);
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom(scroll);
+            }
+        }
+        ui.painter().rect_filled(rect, 0.0, egui::Color32::from_rgb(111, 115, 124));
+        let aspect = rect.width() / rect.height().max(1.0);
+        let Some(frame) = self.frame_data(aspect) else {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "open a .nemolog",
+                egui::FontId::proportional(18.0),
+                egui::Color32::WHITE,
+            );
+            return;
+        };
+        if self.render_enabled {
+            ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, SceneCallback { frame }));
+        } else {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "(no 3D renderer)",
+                egui::FontId::proportional(14.0),
+                egui::Color32::WHITE,
+            );
+        }
+    }
+}
+
+/// One frame's data handed to the long-lived renderer in egui-wgpu's callback resources.
+struct SceneCallback {
+    frame: FrameData,
+}
+
+impl egui_wgpu::CallbackTrait for SceneCallback {
+    fn prepare(
+        &self,
+        device: &eframe::wgpu::Device,
+        queue: &eframe::wgpu::Queue,
+        _screen: &egui_wgpu::ScreenDescriptor,
+        _encoder: &mut eframe::wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<eframe::wgpu::CommandBuffer> {
+        if let Some(renderer) = resources.get_mut::<SceneRenderer>() {
+            renderer.prepare(device, queue, &self.frame);
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        render_pass: &mut eframe::wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        if let Some(renderer) = resources.get::<SceneRenderer>() {
+            renderer.draw(render_pass);
+        }
+    }
+}
+
+struct ViewerApp {
+    state: ViewerState,
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.state.ui(ui);
+    }
+}
+
+/// Open the window (needs a display).
+pub fn run_window(launch: Launch) -> Result<()> {
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        anyhow::bail!(
+            "no display (DISPLAY and WAYLAND_DISPLAY are unset): use --screenshot, --record or --bench, or run under xvfb-run"
+        );
+    }
+    let model = load_model(&launch.weights)?;
+    let avatar = Avatar::load(&launch.avatar)?;
+    let mut state = ViewerState::new(model, avatar)?;
+    if let Some(log) = &launch.log {
+        state.open_log(log)?;
+        state.playing = true;
+        if let (Some(s), Some(p)) = (launch.scenario, &mut state.player) {
+            let mut settings = p.settings();
+            settings.scenario = s;
+            p.set_settings(settings)?;
+        }
+    }
+    if let Some(addr) = launch.listen {
+        state.listen(addr)?;
+    }
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 820.0]).with_title("nemo-viewer"),
+        // The scene's depth buffer: egui-wgpu attaches it to the pass the callback draws in.
+        depth_buffer: 32,
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "nemo-viewer",
+        options,
+        Box::new(move |cc| {
+            if let Some(rs) = cc.wgpu_render_state.as_ref() {
+                let renderer = SceneRenderer::new(&rs.device, rs.target_format, &state.avatar)
+                    .map_err(|e| -> Box<dyn std::error::Error + Send + Sync> { e.to_string().into() })?;
+                rs.renderer.write().callback_resources.insert(renderer);
+                state.render_enabled = true;
+            }
+            Ok(Box::new(ViewerApp { state }))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("the window failed: {e}"))
+}

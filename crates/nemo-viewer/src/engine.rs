@@ -1,0 +1,116 @@
+//! What turns headset frames into bodies, behind one small trait so the viewer does not care
+//! whether it runs the network alone or the network and the fit.
+//!
+//! **The fit hook.** `nemo_fit::refine::RefinedSession` (the network plus its online refinement)
+//! plugs in by implementing [`BodyEngine`] for it — `step` returning the refined body and
+//! `network_pose()` as the raw one, `set_mode` for the toggle, `last_fit_seconds()` for the plot —
+//! and changing the one line `pub type ViewerEngine = …` below.
+
+use std::time::Instant;
+
+use nemo_core::headset::HmdFrame;
+use nemo_core::model::{BodyPose, HmdNemo, Session, UserHeight};
+use nemo_core::skeleton::Skeleton;
+
+/// How the body is refined after the network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FitChoice {
+    /// The network's body as it is.
+    #[default]
+    None,
+    L2,
+    Robust,
+    Auto,
+}
+
+impl FitChoice {
+    pub const ALL: [FitChoice; 4] = [FitChoice::None, FitChoice::L2, FitChoice::Robust, FitChoice::Auto];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::L2 => "L2",
+            Self::Robust => "robust",
+            Self::Auto => "auto",
+        }
+    }
+}
+
+/// One step's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutput {
+    /// The body shown (refined when a fit runs).
+    pub body: BodyPose,
+    /// The network's own body.
+    pub network: BodyPose,
+    pub network_s: f64,
+    /// 0 when no fit ran.
+    pub fit_s: f64,
+}
+
+/// Headset frames in, bodies out, one 60 Hz frame at a time. `Clone` snapshots the state (the
+/// viewer scrubs backwards by re-running from a snapshot).
+pub trait BodyEngine: Clone {
+    fn step(&mut self, frame: &HmdFrame) -> StepOutput;
+    fn reset(&mut self);
+    /// A height out of range is an error naming it (the setting is unchanged).
+    fn set_user_height(&mut self, height: UserHeight) -> Result<(), String>;
+    fn skeleton(&self) -> Skeleton;
+    /// Whether this engine can refine; `set_fit` is ignored when it cannot.
+    fn has_fit(&self) -> bool;
+    fn set_fit(&mut self, choice: FitChoice);
+}
+
+/// The network alone.
+#[derive(Debug, Clone)]
+pub struct NetworkEngine {
+    session: Session<'static>,
+}
+
+impl NetworkEngine {
+    pub fn new(model: &'static HmdNemo) -> Self {
+        Self { session: Session::new(model) }
+    }
+}
+
+impl BodyEngine for NetworkEngine {
+    fn step(&mut self, frame: &HmdFrame) -> StepOutput {
+        let started = Instant::now();
+        let body = *self.session.step(frame);
+        let network_s = started.elapsed().as_secs_f64();
+        StepOutput { body, network: body, network_s, fit_s: 0.0 }
+    }
+
+    fn reset(&mut self) {
+        self.session.reset();
+    }
+
+    fn set_user_height(&mut self, height: UserHeight) -> Result<(), String> {
+        self.session.set_user_height(height).map_err(|e| e.to_string())
+    }
+
+    fn skeleton(&self) -> Skeleton {
+        self.session.skeleton().clone()
+    }
+
+    fn has_fit(&self) -> bool {
+        false
+    }
+
+    fn set_fit(&mut self, _choice: FitChoice) {}
+}
+
+/// The engine the viewer runs: the one line to change when the fit lands.
+pub type ViewerEngine = NetworkEngine;
+
+/// Build the viewer's engine on a model that lives for the whole process.
+pub fn viewer_engine(model: &'static HmdNemo) -> ViewerEngine {
+    NetworkEngine::new(model)
+}
+
+/// Load weights for the rest of the process: the viewer's sessions borrow the model, and the
+/// app, its snapshots and its callbacks all outlive any one scope, so the model is leaked once.
+pub fn load_model(path: &std::path::Path) -> anyhow::Result<&'static HmdNemo> {
+    let model = HmdNemo::load(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(Box::leak(Box::new(model)))
+}

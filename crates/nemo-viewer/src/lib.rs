@@ -1,0 +1,30 @@
+//! nemo-viewer: a skinned glTF avatar animated live by HMD-NeMo — from tracking logs or a UDP
+//! stream — in an egui window, or offscreen (screenshots, recordings, benchmarks).
+//!
+//! Library parts an engine can use without the UI: [`retarget`] (NeMo-22 → any humanoid glTF
+//! skin), [`avatar`] (loading it), [`render`] (the wgpu scene renderer), [`live`] (UDP frames
+//! through `nemo_core::log::OnlineResampler`).
+
+pub mod app;
+pub mod avatar;
+pub mod engine;
+pub mod headless;
+pub mod live;
+pub mod playback;
+pub mod render;
+pub mod retarget;
+pub mod view;
+
+/// The default avatar, committed with its CC0 licence (`assets/avatars/`).
+pub const DEFAULT_AVATAR: &str = "assets/avatars/quaternius-human-female.glb";
+
+/// Find a repository file from the working directory or from this crate's source tree, so the
+/// binary finds its assets and weights from anywhere inside a checkout.
+pub fn repo_path(relative: &str) -> std::path::PathBuf {
+    let here = std::path::PathBuf::from(relative);
+    if here.exists() {
+        return here;
+    }
+    let from_crate = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(relative);
+    if from_crate.exists() { from_crate } else { here }
+}
