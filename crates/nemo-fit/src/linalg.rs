@@ -25,17 +25,64 @@
 
 use crate::problem::Real;
 
+/// Whether this CPU has FMA and AVX2, so the kernels below can run as inline fused
+/// multiply-adds on 256-bit vectors. Without the target features (the workspace builds for
+/// baseline x86-64) every `mul_add` is a call into the runtime's software-dispatched `fma`,
+/// which made a Rosenbrock-100 iteration four times slower than argmin's. Same bits either way:
+/// a fused multiply-add is exactly rounded whoever computes it.
+fn has_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// `Σ aᵢbᵢ` in MKL's AVX-512 `ddot` order (see the module doc). `a` and `b` have equal lengths.
 pub(crate) fn dot<F: Real>(a: &[F], b: &[F]) -> F {
+    #[cfg(target_arch = "x86_64")]
+    if has_fma() {
+        #[allow(unsafe_code, reason = "calling a target_feature function; the CPU feature was checked just above")]
+        // SAFETY: the only precondition of a `#[target_feature]` function is that the CPU has the
+        // features, which `has_fma` has just confirmed.
+        return unsafe { dot_fma(a, b) };
+    }
+    dot_portable(a, b)
+}
+
+/// [`dot_portable`] compiled with inline FMA and AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma,avx2")]
+fn dot_fma<F: Real>(a: &[F], b: &[F]) -> F {
+    dot_portable(a, b)
+}
+
+#[inline(always)]
+fn dot_portable<F: Real>(a: &[F], b: &[F]) -> F {
     const LANES: usize = 8;
     const ACCUMULATORS: usize = 4;
+    const BLOCK: usize = LANES * ACCUMULATORS;
     let n = a.len().min(b.len());
-    let remainder_start = n - n % LANES;
+    let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [[F::zero(); LANES]; ACCUMULATORS];
-    for (i, (&ai, &bi)) in a[..n].iter().zip(&b[..n]).enumerate() {
-        let row = if i < remainder_start { (i / LANES) % ACCUMULATORS } else { 0 };
+    let blocks = n / BLOCK;
+    for (block_a, block_b) in a.chunks_exact(BLOCK).zip(b.chunks_exact(BLOCK)) {
+        for (row, accumulator) in acc.iter_mut().enumerate() {
+            for (lane, value) in accumulator.iter_mut().enumerate() {
+                let i = row * LANES + lane;
+                *value = block_a[i].mul_add(block_b[i], *value);
+            }
+        }
+    }
+    // The tail: whole 8-vectors into accumulators 0, 1, 2 in turn, the last n % 8 into 0.
+    let tail_start = blocks * BLOCK;
+    for i in tail_start..n {
+        let row = if i < n - n % LANES { (i - tail_start) / LANES } else { 0 };
         let lane = i % LANES;
-        acc[row][lane] = ai.mul_add(bi, acc[row][lane]);
+        acc[row][lane] = a[i].mul_add(b[i], acc[row][lane]);
     }
     let mut lanes = [F::zero(); LANES];
     for (lane, value) in lanes.iter_mut().enumerate() {
@@ -53,8 +100,50 @@ pub(crate) fn dot<F: Real>(a: &[F], b: &[F]) -> F {
 
 /// `y ← y + alpha·x`, each element one fused multiply-add, as torch's `y.add_(x, alpha=alpha)`.
 pub(crate) fn axpy<F: Real>(alpha: F, x: &[F], y: &mut [F]) {
+    #[cfg(target_arch = "x86_64")]
+    if has_fma() {
+        #[allow(unsafe_code, reason = "calling a target_feature function; the CPU feature was checked just above")]
+        // SAFETY: as in `dot`.
+        return unsafe { axpy_fma(alpha, x, y) };
+    }
+    axpy_portable(alpha, x, y);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma,avx2")]
+fn axpy_fma<F: Real>(alpha: F, x: &[F], y: &mut [F]) {
+    axpy_portable(alpha, x, y);
+}
+
+#[inline(always)]
+fn axpy_portable<F: Real>(alpha: F, x: &[F], y: &mut [F]) {
     for (yi, &xi) in y.iter_mut().zip(x) {
         *yi = alpha.mul_add(xi, *yi);
+    }
+}
+
+/// `out ← x + t·d`, each element one fused multiply-add: torch's `_directional_evaluate`, which
+/// adds `t·d` to the parameters with `add_(d, alpha=t)`.
+pub(crate) fn point_along<F: Real>(x: &[F], t: F, d: &[F], out: &mut [F]) {
+    #[cfg(target_arch = "x86_64")]
+    if has_fma() {
+        #[allow(unsafe_code, reason = "calling a target_feature function; the CPU feature was checked just above")]
+        // SAFETY: as in `dot`.
+        return unsafe { point_along_fma(x, t, d, out) };
+    }
+    point_along_portable(x, t, d, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma,avx2")]
+fn point_along_fma<F: Real>(x: &[F], t: F, d: &[F], out: &mut [F]) {
+    point_along_portable(x, t, d, out);
+}
+
+#[inline(always)]
+fn point_along_portable<F: Real>(x: &[F], t: F, d: &[F], out: &mut [F]) {
+    for ((o, &xi), &di) in out.iter_mut().zip(x).zip(d) {
+        *o = t.mul_add(di, xi);
     }
 }
 
@@ -167,6 +256,19 @@ mod tests {
             let naive_abs: f64 = a.iter().map(|x| x.abs()).sum();
             assert_eq!(dot(&a, &b), naive_dot, "dot, n = {n}");
             assert_eq!(sum_abs(&a), naive_abs, "sum_abs, n = {n}");
+        }
+    }
+
+    #[test]
+    fn the_fma_kernels_and_the_portable_ones_agree_bit_for_bit() {
+        let a: Vec<f64> = (0..203).map(|i| ((i as f64) * 0.731).sin() * 10f64.powi(i % 7 - 3)).collect();
+        let b: Vec<f64> = (0..203).map(|i| ((i as f64) * 1.37).cos() * 10f64.powi(i % 5 - 2)).collect();
+        for n in [0, 1, 2, 7, 8, 9, 31, 32, 33, 47, 100, 203] {
+            assert_eq!(dot(&a[..n], &b[..n]).to_bits(), dot_portable(&a[..n], &b[..n]).to_bits(), "n = {n}");
+            let (mut y, mut y_portable) = (b[..n].to_vec(), b[..n].to_vec());
+            axpy(0.37, &a[..n], &mut y);
+            axpy_portable(0.37, &a[..n], &mut y_portable);
+            assert_eq!(y, y_portable);
         }
     }
 

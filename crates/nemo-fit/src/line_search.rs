@@ -16,7 +16,7 @@
 //! Unlike torch, a trial with a non-finite cost or directional derivative ends the search at
 //! once and reports the best finite trial (see [`LineSearchResult::non_finite`]).
 
-use crate::linalg::{dot, max_abs};
+use crate::linalg::{dot, max_abs, point_along};
 use crate::problem::{Objective, Real};
 
 /// Python's `min(a, b)`: `b` only if `b < a`.
@@ -112,9 +112,7 @@ impl<F: Real> StrongWolfe<F> {
     /// Evaluates at `x + t·d` (each element one fused multiply-add, as torch's `add_`) into
     /// `gradient_new`; returns the cost and the directional derivative `∇f·d`.
     fn evaluate<O: Objective<F>>(&mut self, objective: &mut O, x: &[F], t: F, direction: &[F]) -> (F, F) {
-        for ((trial, &xi), &di) in self.x_trial.iter_mut().zip(x).zip(direction) {
-            *trial = t.mul_add(di, xi);
-        }
+        point_along(x, t, direction, &mut self.x_trial);
         let cost = objective.cost_and_gradient(&self.x_trial, &mut self.gradient_new);
         (cost, dot(&self.gradient_new, direction))
     }

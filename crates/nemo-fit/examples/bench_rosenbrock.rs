@@ -1,0 +1,198 @@
+//! Times nemo-fit's L-BFGS and argmin's (More–Thuente and Hager–Zhang line searches) on
+//! Rosenbrock-100 to the same gradient tolerance, and prints one JSON object per solver and
+//! case on stdout (read by `python/nemo_torch/bench_fit.py`, run by `scripts/bench_fit.sh`).
+//!
+//! `cargo run --release -p nemo-fit --example bench_rosenbrock -- [repetitions]`
+//!
+//! Every solver: start (−1.2, 1, −1.2, 1, …), memory 10, stop when the gradient norm is below
+//! `GRADIENT_TOLERANCE` (max-norm for nemo-fit, torch and scipy; argmin only offers the 2-norm,
+//! which is the stricter test), cost-change tests off (nemo-fit: `tolerance_change` 1e-15;
+//! argmin: `tol_cost` 0). A case is a function returning its rows; add one to `CASES`.
+
+use std::hint::black_box;
+use std::io::Write;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use argmin::core::{CostFunction, Error, Executor, Gradient, State};
+use argmin::solver::linesearch::{HagerZhangLineSearch, MoreThuenteLineSearch};
+use argmin::solver::quasinewton::LBFGS;
+use nemo_fit::{Lbfgs, LbfgsConfig, Objective};
+use serde_json::{Value, json};
+
+const DIMENSION: usize = 100;
+const HISTORY: usize = 10;
+const GRADIENT_TOLERANCE: f64 = 1e-5;
+const MAX_ITERATIONS: usize = 100_000;
+
+/// Rosenbrock in n-D, summed left to right (the golden fixtures' order).
+fn rosenbrock(x: &[f64], gradient: &mut [f64]) -> f64 {
+    gradient.iter_mut().for_each(|g| *g = 0.0);
+    let mut cost = 0.0;
+    for i in 0..x.len() - 1 {
+        let a = x[i + 1] - x[i] * x[i];
+        let b = 1.0 - x[i];
+        cost += 100.0 * a * a + b * b;
+        gradient[i] += -400.0 * x[i] * a - 2.0 * b;
+        gradient[i + 1] += 200.0 * a;
+    }
+    cost
+}
+
+fn start() -> Vec<f64> {
+    (0..DIMENSION).map(|i| if i % 2 == 0 { -1.2 } else { 1.0 }).collect()
+}
+
+fn max_abs_gradient(x: &[f64]) -> f64 {
+    let mut gradient = vec![0.0; x.len()];
+    rosenbrock(x, &mut gradient);
+    gradient.iter().fold(0.0, |m, g| m.max(g.abs()))
+}
+
+struct NemoRosenbrock;
+
+impl Objective<f64> for NemoRosenbrock {
+    fn dimension(&self) -> usize {
+        DIMENSION
+    }
+    fn cost_and_gradient(&mut self, x: &[f64], gradient: &mut [f64]) -> f64 {
+        rosenbrock(x, gradient)
+    }
+}
+
+struct ArgminRosenbrock;
+
+/// argmin's own counters need its `counting` wrapper; these count the calls directly.
+static ARGMIN_COSTS: AtomicUsize = AtomicUsize::new(0);
+static ARGMIN_GRADIENTS: AtomicUsize = AtomicUsize::new(0);
+
+impl CostFunction for ArgminRosenbrock {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, Error> {
+        ARGMIN_COSTS.fetch_add(1, Ordering::Relaxed);
+        let mut gradient = vec![0.0; x.len()];
+        Ok(rosenbrock(x, &mut gradient))
+    }
+}
+
+impl Gradient for ArgminRosenbrock {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+    fn gradient(&self, x: &Vec<f64>) -> Result<Vec<f64>, Error> {
+        ARGMIN_GRADIENTS.fetch_add(1, Ordering::Relaxed);
+        let mut gradient = vec![0.0; x.len()];
+        rosenbrock(x, &mut gradient);
+        Ok(gradient)
+    }
+}
+
+/// One solve: (x, iterations, evaluations as text).
+type Solve = Box<dyn Fn() -> Result<(Vec<f64>, usize, String), Error>>;
+
+fn nemo_fit() -> Solve {
+    Box::new(|| {
+        let config = LbfgsConfig::default()
+            .with_history_size(HISTORY)
+            .with_max_iterations(MAX_ITERATIONS)
+            .with_max_evaluations(10 * MAX_ITERATIONS)
+            .with_tolerance_grad(GRADIENT_TOLERANCE)
+            .with_tolerance_change(1e-15);
+        let mut solver = Lbfgs::new(DIMENSION, config);
+        let mut x = start();
+        let report = solver.step(&mut NemoRosenbrock, &mut x);
+        Ok((x, report.iterations, format!("{} cost+gradient", report.evaluations)))
+    })
+}
+
+/// Iterations and evaluations of a finished argmin run (counters reset by `argmin_reset`).
+fn argmin_outcome(state: &argmin::core::IterState<Vec<f64>, Vec<f64>, (), (), (), f64>) -> (Vec<f64>, usize, String) {
+    let evaluations = format!(
+        "{} cost + {} gradient",
+        ARGMIN_COSTS.load(Ordering::Relaxed),
+        ARGMIN_GRADIENTS.load(Ordering::Relaxed)
+    );
+    (state.get_best_param().cloned().unwrap_or_default(), state.get_iter() as usize, evaluations)
+}
+
+fn argmin_reset() {
+    ARGMIN_COSTS.store(0, Ordering::Relaxed);
+    ARGMIN_GRADIENTS.store(0, Ordering::Relaxed);
+}
+
+fn argmin_more_thuente() -> Solve {
+    Box::new(|| {
+        argmin_reset();
+        let solver = LBFGS::new(MoreThuenteLineSearch::new(), HISTORY)
+            .with_tolerance_grad(GRADIENT_TOLERANCE)?
+            .with_tolerance_cost(0.0)?;
+        let result = Executor::new(ArgminRosenbrock, solver)
+            .configure(|state| state.param(start()).max_iters(MAX_ITERATIONS as u64))
+            .run()?;
+        Ok(argmin_outcome(result.state()))
+    })
+}
+
+fn argmin_hager_zhang() -> Solve {
+    Box::new(|| {
+        argmin_reset();
+        let solver = LBFGS::new(HagerZhangLineSearch::new(), HISTORY)
+            .with_tolerance_grad(GRADIENT_TOLERANCE)?
+            .with_tolerance_cost(0.0)?;
+        let result = Executor::new(ArgminRosenbrock, solver)
+            .configure(|state| state.param(start()).max_iters(MAX_ITERATIONS as u64))
+            .run()?;
+        Ok(argmin_outcome(result.state()))
+    })
+}
+
+fn time(name: &str, solve: &Solve, repetitions: usize) -> Value {
+    let mut times_ms = Vec::with_capacity(repetitions);
+    let mut last = None;
+    for _ in 0..repetitions {
+        let begin = Instant::now();
+        let outcome = black_box(solve());
+        times_ms.push(begin.elapsed().as_secs_f64() * 1e3);
+        last = Some(outcome);
+    }
+    times_ms.sort_by(f64::total_cmp);
+    let median_ms = times_ms[times_ms.len() / 2];
+    match last {
+        Some(Ok((x, iterations, evaluations))) => {
+            let mut gradient = vec![0.0; x.len()];
+            let cost = rosenbrock(&x, &mut gradient);
+            json!({
+                "case": "rosenbrock_100", "solver": name, "median_ms": median_ms,
+                "per_iteration_us": median_ms * 1e3 / iterations.max(1) as f64, "iterations": iterations,
+                "evaluations": evaluations, "final_cost": cost, "final_max_abs_gradient": max_abs_gradient(&x),
+                "repetitions": repetitions,
+            })
+        }
+        Some(Err(error)) => json!({"case": "rosenbrock_100", "solver": name, "error": error.to_string()}),
+        None => json!({"case": "rosenbrock_100", "solver": name, "error": "no repetitions"}),
+    }
+}
+
+fn rosenbrock_100(repetitions: usize) -> Vec<Value> {
+    let solvers: [(&str, Solve); 3] = [
+        ("nemo-fit", nemo_fit()),
+        ("argmin More-Thuente", argmin_more_thuente()),
+        ("argmin Hager-Zhang", argmin_hager_zhang()),
+    ];
+    solvers.iter().map(|(name, solve)| time(name, solve, repetitions)).collect()
+}
+
+/// The cases; each returns one row per solver.
+const CASES: [fn(usize) -> Vec<Value>; 1] = [rosenbrock_100];
+
+fn main() {
+    let repetitions = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(21);
+    for case in CASES {
+        for row in case(repetitions) {
+            // A closed pipe (`| head`) ends the program quietly.
+            if writeln!(std::io::stdout(), "{row}").is_err() {
+                return;
+            }
+        }
+    }
+}
