@@ -289,6 +289,80 @@ PROBLEMS = [
 
 
 # ---------------------------------------------------------------------------------------------
+# The reduction orders nemo-fit's src/linalg.rs assumes, checked against this machine's torch.
+
+
+def _fma(a, b, c):
+    from fractions import Fraction
+
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+def _model_dot(a, b):
+    """MKL's AVX-512 ddot as src/linalg.rs models it: 4 × 8 FMA accumulators, the tail's whole
+    8-vectors into accumulators 0, 1, 0, the last n % 8 into accumulator 0, pairwise combine,
+    halving lane tree."""
+    n = len(a)
+    acc = [[0.0] * 8 for _ in range(4)]
+    blocks = n // 32 * 32
+    for i in range(n):
+        row = (i // 8) % 4 if i < blocks else ((0, 1, 0)[(i - blocks) // 8] if i < n - n % 8 else 0)
+        acc[row][i % 8] = _fma(a[i], b[i], acc[row][i % 8])
+    lanes = [(acc[0][k] + acc[1][k]) + (acc[2][k] + acc[3][k]) for k in range(8)]
+    while len(lanes) > 1:
+        half = len(lanes) // 2
+        lanes = [lanes[k] + lanes[k + half] for k in range(half)]
+    return lanes[0]
+
+
+def _model_sum(v):
+    """ATen's cascade sum for n < 256 (no cascade level fires): 4-lane vectors, 4 accumulators,
+    vector remainder into accumulator 0, scalar tail first then the lanes."""
+    n = len(v)
+    vectors = n // 4
+    rows = vectors // 4
+    acc = [[0.0] * 4 for _ in range(4)]
+    for r in range(rows):
+        for k in range(4):
+            for lane in range(4):
+                acc[k][lane] += v[(r * 4 + k) * 4 + lane]
+    for vector in range(rows * 4, vectors):
+        for lane in range(4):
+            acc[0][lane] += v[vector * 4 + lane]
+    for k in range(1, 4):
+        for lane in range(4):
+            acc[0][lane] += acc[k][lane]
+    total = 0.0
+    for value in v[vectors * 4:]:
+        total += value
+    for lane in range(4):
+        total += acc[0][lane]
+    return total
+
+
+def kernel_orders():
+    """Whether torch's dot, add_(alpha=) and sum on this machine round as src/linalg.rs does,
+    on random vectors of the fixtures' sizes and a few more. All true on the development VM
+    (torch 2.15, MKL, AVX-512); a false means the fixtures cannot be matched bit for bit."""
+    import random
+
+    rng = random.Random(0)
+    sample = lambda n: [rng.uniform(-1, 1) * 10 ** rng.uniform(-3, 3) for _ in range(n)]  # noqa: E731
+    dot_ok = add_ok = sum_ok = True
+    for n in [2, 4, 8, 16, 25, 32, 33, 64, 100, 128, 159]:
+        for _ in range(10):
+            a, b = sample(n), sample(n)
+            dot_ok &= torch.tensor(a).dot(torch.tensor(b)).item() == _model_dot(a, b)
+            alpha = rng.uniform(-2, 2)
+            q = torch.tensor(a)
+            q.add_(torch.tensor(b), alpha=alpha)
+            add_ok &= q.tolist() == [_fma(alpha, y, x) for x, y in zip(a, b)]
+            v = [abs(x) for x in a]
+            sum_ok &= torch.tensor(a).abs().sum().item() == _model_sum(v)
+    return {"dot": dot_ok, "add_alpha_fma": add_ok, "abs_sum": sum_ok}
+
+
+# ---------------------------------------------------------------------------------------------
 # Barron's loss: reference values at 50 significant digits (mpmath), for nemo-fit's robust.rs.
 
 BARRON_ALPHAS = [-1e6, -50.0, -10.0, -2.0, -0.5, -1e-6, 1e-6, 1e-3, 0.5, 1.0, 1.5, 2.0 - 1e-6, 2.0 + 1e-6, 3.0, 8.0]
@@ -360,6 +434,7 @@ def main():
         "regenerate": REGENERATE,
         "torch_version": torch.__version__,
         "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "kernel_orders": kernel_orders(),
         "problems": problems,
     }
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
@@ -370,6 +445,7 @@ def main():
         json.dump(barron_reference(), f, indent=1)
         f.write("\n")
     print(f"wrote {BARRON_OUT}")
+    print(f"torch's reduction orders as src/linalg.rs models them: {document['kernel_orders']}")
     for p in problems:
         last = p["steps"][-1]
         print(

@@ -2,16 +2,17 @@
 //! that `torch.optim.LBFGS` calls for it, so that the f64 path is torch's path bit for bit.
 //!
 //! What torch 2.15 (pip wheel, MKL 2024.2, AVX-512 dispatch) does on the development VM, found
-//! by comparing candidate orders against torch on random vectors (`/tmp` probe scripts; the
-//! findings are the doc comments below):
+//! by comparing candidate orders against torch on random vectors of many lengths;
+//! `kernel_orders()` in `python/nemo_torch/fit_golden.py` re-checks the models below on every
+//! fixture regeneration and records the result, which `tests/torch_lbfgs.rs` requires:
 //!
 //! - `a.dot(b)` (f64) is MKL's `ddot`: four 8-lane accumulators fed with fused multiply-adds,
-//!   element `i` into accumulator `(i / 8) % 4`, lane `i % 8`; the last `n % 8` elements go into
-//!   accumulator 0; then `(acc0 + acc1) + (acc2 + acc3)` lane by lane and a halving tree over the
-//!   8 lanes. [`dot`] reproduces this bit for bit for every n we tried with `n % 32` in
-//!   0..=9 or 12 or 16 (n = 2 and n = 100 included), and for most vectors at other n; MKL's
-//!   handling of a tail of two or more 8-blocks plus a remainder is not fully reproduced, and a
-//!   different CPU (AVX2-only, ARM) makes MKL/OpenBLAS pick another order altogether.
+//!   element `i` of each 32-block into accumulator `(i / 8) % 4`, lane `i % 8`; the tail's whole
+//!   8-vectors into accumulators 0, 1, 0 and its last `n % 8` elements into accumulator 0; then
+//!   `(acc0 + acc1) + (acc2 + acc3)` lane by lane and a halving tree over the 8 lanes. [`dot`]
+//!   reproduces this bit for bit on every random vector we tried (n = 1 to 160, 200, 300, 1000,
+//!   12 vectors each). A different CPU
+//!   (AVX2-only, ARM) makes MKL/OpenBLAS pick another order altogether.
 //! - `a.add_(b, alpha=s)` uses a fused multiply-add `s·b + a` on every element (vector body and
 //!   scalar tail alike): [`axpy`].
 //! - `a.abs().sum()` is ATen's cascade sum (`SumKernel.cpp`): 4-lane vectors (this kernel is the
@@ -77,10 +78,12 @@ fn dot_portable<F: Real>(a: &[F], b: &[F]) -> F {
             }
         }
     }
-    // The tail: whole 8-vectors into accumulators 0, 1, 2 in turn, the last n % 8 into 0.
+    // The tail: its whole 8-vectors into accumulators 0, 1, 0 (as MKL does), the last n % 8
+    // into 0.
+    const TAIL_ROWS: [usize; 3] = [0, 1, 0];
     let tail_start = blocks * BLOCK;
     for i in tail_start..n {
-        let row = if i < n - n % LANES { (i - tail_start) / LANES } else { 0 };
+        let row = if i < n - n % LANES { TAIL_ROWS[(i - tail_start) / LANES] } else { 0 };
         let lane = i % LANES;
         acc[row][lane] = a[i].mul_add(b[i], acc[row][lane]);
     }
@@ -164,6 +167,7 @@ pub(crate) fn max_abs<F: Real>(v: &[F]) -> F {
 }
 
 /// `Σ |vᵢ|` in ATen's cascade-sum order (see the module doc), as torch's `v.abs().sum()`.
+#[allow(clippy::needless_range_loop, reason = "the index loops mirror ATen's multi_row_sum, line for line")]
 pub(crate) fn sum_abs<F: Real>(v: &[F]) -> F {
     const LANES: usize = 4;
     const ROWS_AT_ONCE: usize = 4;

@@ -19,6 +19,7 @@
 //! - `y + αx` with a separate multiply and add instead of torch's fused multiply-add: Rosenbrock-2D
 //!   drifts to 7e-13, Rosenbrock-100 takes 517 iterations but 603 evaluations, end point 7.4e-6
 //!   off.
+//!
 //! So the "same counts and final point within 1e-8" on Rosenbrock-100 holds only with
 //! torch's orders, and only where MKL picks the kernel it picks here (AVX-512): on an AVX2-only
 //! or ARM machine expect the sequential-dot numbers above, not bit equality.
@@ -44,6 +45,15 @@ fn fixture() -> Value {
         Some(FORMAT_VERSION),
         "fixture format changed; regenerate with `{REGENERATE}`"
     );
+    // The generator checks that its machine's torch rounds dot, add_ and sum as src/linalg.rs
+    // does; fixtures from a machine where it does not cannot be matched bit for bit.
+    for kernel in ["dot", "add_alpha_fma", "abs_sum"] {
+        assert_eq!(
+            document["kernel_orders"][kernel].as_bool(),
+            Some(true),
+            "the fixtures were generated where torch's {kernel} rounds differently from src/linalg.rs"
+        );
+    }
     document
 }
 
