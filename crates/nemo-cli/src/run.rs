@@ -24,10 +24,47 @@ pub struct Args {
     /// The body per frame: JSON Lines `{t, root, rotations[22] (x, y, z, w), joints[22]}`.
     #[arg(long)]
     out: PathBuf,
+    /// Threads for each frame's products (the same bits at any count).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Print a digest of every output frame's bits (FNV-1a 64 over each body's rotations,
+    /// root and joints, in order): equal digests mean bit-identical runs.
+    #[arg(long)]
+    digest: bool,
 }
 
 fn q(v: Quat) -> [f32; 4] {
     [v.x, v.y, v.z, v.w]
+}
+
+/// FNV-1a 64 over the bits of every output frame, folded one body at a time.
+#[derive(Debug, Clone, Copy)]
+pub struct Digest(u64);
+
+impl Default for Digest {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Digest {
+    fn floats(&mut self, values: impl IntoIterator<Item = f32>) {
+        for v in values {
+            for b in v.to_bits().to_le_bytes() {
+                self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+
+    pub fn body(&mut self, body: &nemo_core::model::BodyPose) {
+        self.floats(body.local_rotations.iter().flat_map(|r| q(*r)));
+        self.floats(body.root_m.to_array());
+        self.floats(body.joints_m.iter().flat_map(|p| p.to_array()));
+    }
+
+    pub fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -35,6 +72,8 @@ pub fn run(args: &Args) -> Result<()> {
     let log = resample(&read_log(&args.log)?, f64::from(CANONICAL_FPS))?;
     let skeleton = Skeleton::neutral();
     let mut session = Session::new(&model);
+    session.set_threads(args.threads)?;
+    let mut digest = Digest::default();
     let mut out = std::io::BufWriter::new(
         std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?,
     );
@@ -42,6 +81,7 @@ pub fn run(args: &Args) -> Result<()> {
     let started = Instant::now();
     for frame in &log.frames {
         let body = session.step(&frame.hmd);
+        digest.body(body);
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
         let line = serde_json::json!({
@@ -53,6 +93,9 @@ pub fn run(args: &Args) -> Result<()> {
         writeln!(out, "{line}")?;
     }
     out.flush()?;
+    if args.digest {
+        println!("digest: {} over {} frames", digest.hex(), log.frames.len());
+    }
     let seconds = started.elapsed().as_secs_f64();
     let [l, r] = log.tracked_fraction();
     println!(
