@@ -63,7 +63,11 @@ fn bench(c: &mut Criterion) {
     group.bench_function("one_iteration", |b| {
         b.iter_batched(
             || (warm.clone(), x_warm.clone()),
-            |(mut solver, mut x)| black_box(solver.step(&mut Rosenbrock, &mut x)),
+            // Returned, so the clone is dropped outside the timed region.
+            |(mut solver, mut x)| {
+                let report = black_box(solver.step(&mut Rosenbrock, &mut x));
+                (solver, x, report)
+            },
             criterion::BatchSize::SmallInput,
         )
     });
