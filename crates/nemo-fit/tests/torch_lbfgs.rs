@@ -78,13 +78,15 @@ enum Problem<F> {
 }
 
 impl<F: Real> Problem<F> {
-    fn from_fixture(objective: &Value, dimension: usize) -> Self {
+    /// The objective, or `None` for a kind this test does not know (the fitting energy's
+    /// problems, which have their own test).
+    fn from_fixture(objective: &Value, dimension: usize) -> Option<Self> {
         let cast = |key: &str| floats(&objective[key]).into_iter().map(F::of).collect::<Vec<F>>();
         match objective["kind"].as_str() {
-            Some("rosenbrock") => Self::Rosenbrock { dimension },
-            Some("quadratic") => Self::Quadratic { curvatures: cast("curvatures"), center: cast("center") },
-            Some("pseudo_huber") => Self::PseudoHuber { weights: cast("weights"), center: cast("center") },
-            other => panic!("fixture: unknown objective {other:?}"),
+            Some("rosenbrock") => Some(Self::Rosenbrock { dimension }),
+            Some("quadratic") => Some(Self::Quadratic { curvatures: cast("curvatures"), center: cast("center") }),
+            Some("pseudo_huber") => Some(Self::PseudoHuber { weights: cast("weights"), center: cast("center") }),
+            _ => None,
         }
     }
 }
@@ -155,7 +157,9 @@ type Steps = Vec<(f64, usize, usize)>;
 
 fn solve<F: Real>(problem: &Value) -> (Vec<Recorded>, Steps, Vec<f64>) {
     let dimension = count(problem, "dimension");
-    let mut objective = Problem::<F>::from_fixture(&problem["objective"], dimension);
+    let name = problem["name"].as_str().unwrap_or("?");
+    let mut objective = Problem::<F>::from_fixture(&problem["objective"], dimension)
+        .unwrap_or_else(|| panic!("{name}: objective {:?} unknown to this test", problem["objective"]["kind"]));
     let mut solver = Lbfgs::<F>::new(dimension, config(&problem["config"]));
     let mut x: Vec<F> = floats(&problem["x0"]).into_iter().map(F::of).collect();
     let to_f64 = |v: F| v.to_f64().unwrap_or(f64::NAN);
@@ -296,6 +300,9 @@ fn f32_drift_from_torch_f64() {
     let all = document["problems"].as_array().cloned().unwrap_or_default();
     for problem in &all {
         let name = problem["name"].as_str().unwrap_or("?");
+        if Problem::<f32>::from_fixture(&problem["objective"], count(problem, "dimension")).is_none() {
+            continue;
+        }
         let (iterates, steps, x) = solve::<f32>(problem);
         let torch_final = floats(&problem["final_x"]);
         let drift = relative_error(&x, &torch_final);
