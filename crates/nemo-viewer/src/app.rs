@@ -194,7 +194,7 @@ impl ViewerState {
     }
 
     /// The scene for the current frame at this aspect ratio.
-    pub fn frame_data(&mut self, aspect: f32) -> Option<FrameData> {
+    pub fn frame_data(&mut self, aspect: f32, height_px: f32) -> Option<FrameData> {
         self.sync_retargeter();
         let current = self.current()?;
         self.camera.follow_pelvis(current.output.body.root_m);
@@ -205,6 +205,7 @@ impl ViewerState {
             &self.retargeter,
             &self.camera,
             aspect,
+            height_px,
             &frustum,
             &mut self.skin,
             &mut self.frame,
@@ -441,7 +442,8 @@ impl ViewerState {
         }
         ui.painter().rect_filled(rect, 0.0, egui::Color32::from_rgb(111, 115, 124));
         let aspect = rect.width() / rect.height().max(1.0);
-        let Some(frame) = self.frame_data(aspect) else {
+        let height_px = rect.height() * ui.ctx().pixels_per_point();
+        let Some(frame) = self.frame_data(aspect, height_px) else {
             ui.painter().text(
                 rect.center(),
                 egui::Align2::CENTER_CENTER,

@@ -82,6 +82,7 @@ impl Headless {
             &self.retargeter,
             &self.camera,
             target.aspect(),
+            target.height as f32,
             &self.player.frustum,
             &mut self.skin,
             &mut self.frame,

@@ -71,6 +71,7 @@ pub fn build_frame(
     retargeter: &Retargeter,
     camera: &OrbitCamera,
     aspect: f32,
+    height_px: f32,
     frustum: &Frustum,
     skin: &mut SkinPose,
     frame: &mut FrameData,
@@ -79,6 +80,7 @@ pub fn build_frame(
     frame.eye_m = camera.eye_m();
     frame.clip_from_world = camera.clip_from_world(aspect);
     frame.floor_center_m = Vec3::new(camera.target_m.x, 0.0, camera.target_m.z);
+    frame.pixel_angle_rad = camera.fov_y_deg.to_radians() / height_px.max(1.0);
     frame.skinning.clear();
     if toggles.avatar {
         retargeter.pose_body(body, skin);

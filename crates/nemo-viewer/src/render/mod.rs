@@ -18,6 +18,8 @@ pub const MAX_JOINTS: usize = 256;
 /// Contact-shading points.
 pub const MAX_CONTACTS: usize = 8;
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Half the floor's side [m]: it fades out before the horizon, so far floor costs nothing.
+pub const FLOOR_HALF_SIZE_M: f32 = 12.0;
 
 /// The `Scene` uniform block of `scene.wgsl`, field by field (std140: every member 16-byte
 /// aligned; no implicit padding because every member is a vec4 or a mat4).
@@ -26,10 +28,10 @@ pub struct SceneUniform {
     pub clip_from_world: Mat4,
     /// xyz: eye [m]; w: 1 when the shader must encode sRGB (non-sRGB target).
     pub eye_m_and_encode: Vec4,
-    /// xyz: towards the key light; w: padding (0).
-    pub light_dir_and_pad: Vec4,
-    /// x, z of the floor centre [m]; half size [m]; padding (0).
-    pub floor_center_half_size_pad: Vec4,
+    /// xyz: towards the key light; w: one pixel's angle [rad], for the floor grid's filtering.
+    pub light_dir_and_pixel_angle: Vec4,
+    /// x, z of the floor centre [m]; half size [m]; contacts in use.
+    pub floor_center_half_size_count: Vec4,
     /// x, z [m], radius [m], strength.
     pub contacts: [Vec4; MAX_CONTACTS],
 }
@@ -41,8 +43,8 @@ impl SceneUniform {
         let mut w = Vec::with_capacity(Self::SIZE_BYTES / 4);
         w.extend_from_slice(&self.clip_from_world.to_cols_array());
         w.extend_from_slice(&self.eye_m_and_encode.to_array());
-        w.extend_from_slice(&self.light_dir_and_pad.to_array());
-        w.extend_from_slice(&self.floor_center_half_size_pad.to_array());
+        w.extend_from_slice(&self.light_dir_and_pixel_angle.to_array());
+        w.extend_from_slice(&self.floor_center_half_size_count.to_array());
         for c in self.contacts {
             w.extend_from_slice(&c.to_array());
         }
@@ -61,6 +63,8 @@ pub struct FrameData {
     /// Floor points under the body (feet, pelvis) with radius and strength, for contact shading.
     pub contacts: Vec<Vec4>,
     pub floor_center_m: Vec3,
+    /// Vertical field of view / image height [rad].
+    pub pixel_angle_rad: f32,
 }
 
 /// Bytes of one vertex in the mesh buffer: position (12), normal (12), colour (12), joints
@@ -310,8 +314,13 @@ impl SceneRenderer {
         let uniform = SceneUniform {
             clip_from_world: frame.clip_from_world,
             eye_m_and_encode: frame.eye_m.extend(if self.encode_srgb { 1.0 } else { 0.0 }),
-            light_dir_and_pad: light.extend(0.0),
-            floor_center_half_size_pad: Vec4::new(frame.floor_center_m.x, frame.floor_center_m.z, 12.0, 0.0),
+            light_dir_and_pixel_angle: light.extend(frame.pixel_angle_rad),
+            floor_center_half_size_count: Vec4::new(
+                frame.floor_center_m.x,
+                frame.floor_center_m.z,
+                FLOOR_HALF_SIZE_M,
+                frame.contacts.len().min(MAX_CONTACTS) as f32,
+            ),
             contacts,
         };
         queue.write_buffer(&self.scene_buffer, 0, bytemuck::cast_slice(&uniform.to_words()));

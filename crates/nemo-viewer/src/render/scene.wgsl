@@ -7,9 +7,9 @@ struct Scene {
     clip_from_world: mat4x4<f32>,
     // xyz: eye position [m]; w: 1 when the shader must encode sRGB.
     eye_m: vec4<f32>,
-    // xyz: unit direction towards the key light; w: unused.
+    // xyz: unit direction towards the key light; w: one pixel's angle [rad] (floor grid AA).
     light_dir: vec4<f32>,
-    // xy: floor centre (x, z) [m]; z: half size [m]; w: unused.
+    // xy: floor centre (x, z) [m]; z: half size [m]; w: contacts in use.
     floor: vec4<f32>,
     // Contact shading: x, z of a point on the floor [m], radius [m], strength in [0, 1].
     contacts: array<vec4<f32>, 8>,
@@ -72,7 +72,8 @@ fn fs_mesh(v: MeshOut) -> @location(0) vec4<f32> {
     let key = max(dot(n, l), 0.0);
     // Hemisphere ambient: sky from above, floor bounce from below.
     let ambient = mix(vec3<f32>(0.22, 0.20, 0.19), vec3<f32>(0.42, 0.46, 0.55), 0.5 + 0.5 * n.y);
-    let rim = pow(1.0 - max(dot(n, view), 0.0), 3.0) * 0.25;
+    let facing = 1.0 - max(dot(n, view), 0.0);
+    let rim = facing * facing * facing * 0.25;
     let lit = v.color * (ambient + 0.85 * key * vec3<f32>(1.0, 0.97, 0.92)) + vec3<f32>(rim);
     return vec4<f32>(encode(lit), 1.0);
 }
@@ -96,26 +97,35 @@ fn vs_floor(@builtin(vertex_index) i: u32) -> FloorOut {
     return out;
 }
 
-fn grid_line(coord: vec2<f32>, spacing: f32) -> f32 {
-    let g = coord / spacing;
-    let w = fwidth(g);
-    let d = abs(fract(g - 0.5) - 0.5) / max(w, vec2<f32>(1e-4));
+fn grid_line(coord: vec2<f32>, footprint: f32) -> f32 {
+    let d = abs(fract(coord - 0.5) - 0.5) / footprint;
     return 1.0 - min(min(d.x, d.y), 1.0);
 }
 
 @fragment
 fn fs_floor(v: FloorOut) -> @location(0) vec4<f32> {
+    // Written for a software rasteriser, where this runs for half the screen: no derivatives
+    // (fwidth tripled the floor's cost on llvmpipe) — a pixel's footprint on the floor follows
+    // from its distance and the viewing angle; a polynomial falloff instead of exp; the
+    // contacts only near the body.
     let p = v.world_m.xz;
+    let to_eye = scene.eye_m.xyz - v.world_m;
+    let dist = length(to_eye);
+    let footprint_m = dist * scene.light_dir.w / max(abs(to_eye.y) / dist, 0.08);
     var color = vec3<f32>(0.30, 0.31, 0.33);
-    color = mix(color, vec3<f32>(0.40, 0.41, 0.44), grid_line(p, 0.25) * 0.5);
-    color = mix(color, vec3<f32>(0.55, 0.56, 0.60), grid_line(p, 1.0));
+    color = mix(color, vec3<f32>(0.40, 0.41, 0.44), grid_line(p * 4.0, footprint_m * 4.0) * 0.5);
+    color = mix(color, vec3<f32>(0.55, 0.56, 0.60), grid_line(p, footprint_m));
     var shade = 0.0;
-    for (var k = 0u; k < 8u; k = k + 1u) {
-        let c = scene.contacts[k];
-        let d2 = dot(p - c.xy, p - c.xy) / max(c.z * c.z, 1e-6);
-        shade = shade + c.w * exp(-d2);
+    let near_body = p - scene.contacts[4].xy;
+    if dot(near_body, near_body) < 2.25 {
+        for (var k = 0u; k < 5u; k = k + 1u) {
+            let c = scene.contacts[k];
+            let d = p - c.xy;
+            let f = max(1.0 - dot(d, d) / max(c.z * c.z, 1e-6), 0.0);
+            shade = shade + c.w * f * f;
+        }
     }
-    color = color * (1.0 - 0.75 * clamp(shade, 0.0, 1.0));
+    color = color * (1.0 - 0.75 * min(shade, 1.0));
     // Fade into the background towards the floor's edge.
     let r = length(p - scene.floor.xy) / scene.floor.z;
     let bg = vec3<f32>(0.16, 0.17, 0.20);
