@@ -74,3 +74,10 @@ def test_dropped_hands_are_zero_and_come_back_without_velocity(small_prepared):
             t = torch.nonzero(back)[:, 0] + 1
             assert torch.equal(f[i, t, 1 + hand, 9:15], IDENTITY_6D.expand(len(t), 6))
     assert torch.equal(out["features"][out["n_ht"]:], b["features"][b["n_ht"]:]), "MC windows must not change"
+
+
+def test_frames_since_seen():
+    from nemo_torch.forecast_curve import frames_since_seen
+
+    v = np.array([False, False, True, False, False, True, True, False])
+    assert frames_since_seen(v).tolist() == [1, 2, 0, 1, 2, 0, 0, 1]

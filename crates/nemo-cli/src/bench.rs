@@ -7,7 +7,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use nemo_core::dataset::CANONICAL_FPS;
+use nemo_core::log::{read_log, resample};
 use nemo_core::model::{HmdNemo, Session, SessionBatch};
+use nemo_fit::refine::{FitMode, RefinedSession};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -22,9 +25,13 @@ pub struct Args {
     /// Keep the weight matrices as bf16 (f32 arithmetic).
     #[arg(long)]
     bf16: bool,
-    /// Refinement after the network (`none` until nemo-fit lands).
+    /// Refinement after the network: none, l2, robust or auto. With a fit, one avatar steps
+    /// through `--log` (a real motion: the fit's cost depends on it) and the fit is timed alone.
     #[arg(long, default_value = "none")]
-    fit: String,
+    fit: FitMode,
+    /// The tracking log the fit benchmark replays (looped), resampled to 60 Hz.
+    #[arg(long, default_value = "demo/walk-ht.nemolog")]
+    log: PathBuf,
     /// Frames to time (after 200 of warm-up).
     #[arg(long, default_value_t = 2000)]
     frames: usize,
@@ -71,15 +78,68 @@ fn floor_us(bytes: usize, threads: usize) -> Result<f64> {
     Ok(median(reads))
 }
 
-pub fn run(args: &Args) -> Result<()> {
-    if args.fit != "none" {
-        bail!("--fit {}: the refinement (nemo-fit) is not built yet; use --fit none", args.fit);
+/// One avatar through a real log: the network step and the fit timed apart, per frame.
+fn bench_fit(args: &Args, model: &HmdNemo) -> Result<()> {
+    if args.batch != 1 {
+        bail!("--fit times one avatar: use --batch 1");
     }
+    let log = resample(&read_log(&args.log)?, f64::from(CANONICAL_FPS))?;
+    if log.frames.is_empty() {
+        bail!("{}: no frames", args.log.display());
+    }
+    let mut session = RefinedSession::new(model, args.fit);
+    session.session_mut().set_threads(args.threads)?;
+    let (mut step_us, mut fit_us, mut iterations, mut evaluations) = (Vec::new(), Vec::new(), 0usize, 0usize);
+    for f in 0..200 + args.frames {
+        if f % log.frames.len() == 0 {
+            session.reset();
+        }
+        let t = Instant::now();
+        black_box(session.step(&log.frames[f % log.frames.len()].hmd).joints_m[0]);
+        let total_us = t.elapsed().as_secs_f64() * 1e6;
+        if f >= 200 {
+            let fit = session.last_fit_seconds() * 1e6;
+            step_us.push(total_us);
+            fit_us.push(fit);
+            if let Some(r) = session.last_report() {
+                iterations += r.iterations;
+                evaluations += r.evaluations;
+            }
+        }
+    }
+    let n = args.frames as f64;
+    let (step, fit) = (median(step_us), median(fit_us));
+    println!(
+        "step + fit {} ({} thread(s), {}): median {step:.1} µs per frame, of which the fit {fit:.1} µs \
+         ({:.1} iterations, {:.1} evaluations per frame on average) over {} frames",
+        args.fit,
+        args.threads,
+        args.log.display(),
+        iterations as f64 / n,
+        evaluations as f64 / n,
+        args.frames
+    );
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({
+            "fit": args.fit.to_string(), "step_us_median": step, "fit_us_median": fit, "frames": args.frames,
+            "threads": args.threads, "iterations_per_frame": iterations as f64 / n,
+            "evaluations_per_frame": evaluations as f64 / n, "log": args.log.display().to_string(),
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+pub fn run(args: &Args) -> Result<()> {
     if args.threads == 0 || args.batch == 0 {
         bail!("--threads and --batch must be at least 1");
     }
     let loaded = HmdNemo::load(&args.weights)?;
     let model = if args.bf16 { loaded.to_bf16() } else { loaded };
+    if args.fit != FitMode::None {
+        return bench_fit(args, &model);
+    }
     let mut times = Vec::with_capacity(args.frames);
     if args.batch == 1 {
         let mut session = Session::new(&model);

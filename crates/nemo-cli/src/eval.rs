@@ -7,12 +7,22 @@ use anyhow::{Context, Result};
 use glam::{Quat, Vec3};
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use nemo_core::dataset::{PreparedClip, prepare_clip, split_clips};
-use nemo_core::headset::{FEATURE_COUNT, Pose6};
-use nemo_core::metrics::{Metrics, markdown_table, mean_over_sequences, sequence_metrics};
+use nemo_core::headset::{FEATURE_COUNT, HmdFrame, Pose6, hmd_frame_from_body};
+use nemo_core::metrics::{Metrics, ReentryJumps, markdown_table, mean_over_sequences, sequence_metrics};
 use nemo_core::model::{HmdNemo, Session, body_pose_from_output};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 use nemo_core::visibility::{Frustum, Scenario};
+use nemo_fit::refine::{FitMode, FitSettings, Refiner};
 use rayon::prelude::*;
+
+/// Which clips of the split to evaluate.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Subset {
+    All,
+    /// The clips training holds out for validation (1 in 20 by a CRC-32 of the clip's path,
+    /// as `nemo_torch.data.validation_clips`): tune anything on these, never on `test`.
+    Validation,
+}
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -35,6 +45,36 @@ pub struct Args {
     /// Run with the weight matrices rounded to bf16 (what `nemo bench --bf16` times).
     #[arg(long)]
     bf16: bool,
+    /// Refine each frame's body onto the observed head and hands (nemo-fit). `none` keeps the
+    /// network's metrics comparable with the Python evaluation.
+    #[arg(long, default_value = "none")]
+    fit: FitMode,
+    #[arg(long, value_enum, default_value = "all")]
+    subset: Subset,
+}
+
+/// What the headset observed at frame `f` of a prepared clip under `scenario`: the true head
+/// and wrists, each hand only while it is tracked.
+fn observed_frame(clip: &PreparedClip, f: usize, scenario: Scenario, skeleton: &Skeleton) -> HmdFrame {
+    let mut frame = hmd_frame_from_body(&clip.motion.poses[f].world(skeleton));
+    if scenario == Scenario::Ht {
+        let [left, right] = clip.visible_ht[f];
+        if !left {
+            frame.left_hand = None;
+        }
+        if !right {
+            frame.right_hand = None;
+        }
+    }
+    frame
+}
+
+/// Whether each hand is tracked at each frame of a clip under `scenario`.
+pub fn tracked(clip: &PreparedClip, scenario: Scenario) -> Vec<[bool; 2]> {
+    match scenario {
+        Scenario::Mc => vec![[true, true]; clip.motion.len()],
+        Scenario::Ht => clip.visible_ht.clone(),
+    }
 }
 
 /// Predicted local rotations and world joints of one prepared clip, streamed frame by frame.
@@ -43,8 +83,10 @@ pub fn predict(
     clip: &PreparedClip,
     scenario: Scenario,
     skeleton: &Skeleton,
+    fit: FitMode,
 ) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) {
     let mut session = Session::new(model);
+    let mut refiner = Refiner::new(FitSettings { mode: fit, ..FitSettings::default() });
     let mut rotations = Vec::with_capacity(clip.motion.len());
     let mut joints = Vec::with_capacity(clip.motion.len());
     for f in 0..clip.motion.len() {
@@ -55,7 +97,12 @@ pub fn predict(
         let out = session.step_features(features, observed, None);
         let heading =
             Pose6 { rotation: Quat::from_rotation_y(clip.heading_yaw_rad[f]), position_m: clip.heading_origin_m[f] };
-        let body = body_pose_from_output(out, &heading, skeleton, 1.0);
+        let network = body_pose_from_output(out, &heading, skeleton, 1.0);
+        let body = if fit == FitMode::None {
+            network
+        } else {
+            *refiner.refine(&network, &observed_frame(clip, f, scenario, skeleton), skeleton, 1.0)
+        };
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
     }
@@ -67,26 +114,37 @@ pub fn run(args: &Args) -> Result<()> {
     let loaded = HmdNemo::load(&args.weights)?;
     let model = if args.bf16 { loaded.to_bf16() } else { loaded };
     let skeleton = Skeleton::neutral();
-    let clips = split_clips(&args.data, &args.split)?;
+    let mut clips = split_clips(&args.data, &args.split)?;
+    if args.subset == Subset::Validation {
+        clips.retain(|path| {
+            let name = path.strip_prefix(&args.data).unwrap_or(path).to_string_lossy().replace('\\', "/");
+            crc32fast::hash(name.as_bytes()) % 20 == 0
+        });
+    }
     let bar = ProgressBar::new(clips.len() as u64).with_style(
         ProgressStyle::with_template("eval [{bar:40}] {pos}/{len} clips, ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let per_clip: Vec<(Metrics, usize)> = clips
+    let per_clip: Vec<(Metrics, usize, ReentryJumps)> = clips
         .par_iter()
         .progress_with(bar)
         .map(|path| {
             let clip = prepare_clip(path, "clip", &skeleton, &Frustum::default())?;
-            let (rot, joints) = predict(&model, &clip, args.scenario, &skeleton);
+            let (rot, joints) = predict(&model, &clip, args.scenario, &skeleton, args.fit);
             let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip.motion.poses.iter().map(|p| p.local_rotations).collect();
             Ok((
                 sequence_metrics(&rot, &gt_rot, &joints, &clip.joints_world_m, f64::from(clip.motion.fps)),
                 clip.motion.len(),
+                ReentryJumps::of_sequence(&joints, &clip.joints_world_m, &tracked(&clip, args.scenario)),
             ))
         })
         .collect::<Result<_>>()?;
-    let frames = per_clip.iter().map(|(_, n)| n).sum();
-    let metrics: Vec<Metrics> = per_clip.into_iter().map(|(m, _)| m).collect();
+    let frames = per_clip.iter().map(|(_, n, _)| n).sum();
+    let mut jumps = ReentryJumps::default();
+    for (_, _, j) in &per_clip {
+        jumps.extend(j);
+    }
+    let metrics: Vec<Metrics> = per_clip.into_iter().map(|(m, _, _)| m).collect();
     let summary = mean_over_sequences(&metrics, frames);
     let label = format!(
         "{} ({}, Rust{})",
@@ -97,10 +155,19 @@ pub fn run(args: &Args) -> Result<()> {
         },
         if args.bf16 { ", bf16 weights" } else { "" }
     );
+    let label = if args.fit == FitMode::None { label } else { format!("{label}, fit {}", args.fit) };
     print!("{}", markdown_table(&[(label, summary)]));
     println!("\n{} clips, {} frames", summary.clips, summary.frames);
+    let mut json = serde_json::to_value(summary)?;
+    json["fit"] = serde_json::Value::from(args.fit.to_string());
+    if let Some((pred_cm, gt_cm)) = jumps.mean_cm() {
+        println!("re-entry jump: {pred_cm:.2} cm (ground truth {gt_cm:.2} cm) over {} re-entries", jumps.events());
+        json["reentry_jump_cm"] = pred_cm.into();
+        json["reentry_jump_gt_cm"] = gt_cm.into();
+        json["reentry_events"] = jumps.events().into();
+    }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&summary)?)
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())

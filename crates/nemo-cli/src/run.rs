@@ -10,8 +10,9 @@ use glam::{Quat, Vec3};
 use nemo_core::dataset::CANONICAL_FPS;
 use nemo_core::log::{read_log, resample};
 use nemo_core::metrics::{markdown_table, mean_over_sequences, sequence_metrics};
-use nemo_core::model::{HmdNemo, Session};
+use nemo_core::model::HmdNemo;
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
+use nemo_fit::refine::{FitMode, RefinedSession};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -31,6 +32,10 @@ pub struct Args {
     /// root and joints, in order): equal digests mean bit-identical runs.
     #[arg(long)]
     digest: bool,
+    /// Refine each frame onto the observed head and hands: none, l2, robust, or auto (L2 with
+    /// motion controllers, robust once hand tracking loses a hand, as the paper).
+    #[arg(long, default_value = "auto")]
+    fit: FitMode,
 }
 
 fn q(v: Quat) -> [f32; 4] {
@@ -71,17 +76,19 @@ pub fn run(args: &Args) -> Result<()> {
     let model = HmdNemo::load(&args.weights)?;
     let log = resample(&read_log(&args.log)?, f64::from(CANONICAL_FPS))?;
     let skeleton = Skeleton::neutral();
-    let mut session = Session::new(&model);
-    session.set_threads(args.threads)?;
+    let mut session = RefinedSession::new(&model, args.fit);
+    session.session_mut().set_threads(args.threads)?;
     let mut digest = Digest::default();
+    let mut fit_seconds = Vec::with_capacity(log.frames.len());
     let mut out = std::io::BufWriter::new(
         std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?,
     );
     let (mut rotations, mut joints): (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) = (Vec::new(), Vec::new());
     let started = Instant::now();
     for frame in &log.frames {
-        let body = session.step(&frame.hmd);
-        digest.body(body);
+        let body = *session.step(&frame.hmd);
+        digest.body(&body);
+        fit_seconds.push(session.last_fit_seconds());
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
         let line = serde_json::json!({
@@ -109,13 +116,19 @@ pub fn run(args: &Args) -> Result<()> {
         log.frames.len() as f64 / seconds,
         args.out.display()
     );
+    if args.fit != FitMode::None {
+        fit_seconds.sort_by(f64::total_cmp);
+        let median_us = fit_seconds.get(fit_seconds.len() / 2).copied().unwrap_or(0.0) * 1e6;
+        println!("fit {}: median {median_us:.0} µs per frame", args.fit);
+    }
     if log.has_ground_truth() {
         let gt: Vec<_> = log.frames.iter().filter_map(|f| f.ground_truth).collect();
         let gt_rot: Vec<[Quat; JOINT_COUNT]> = gt.iter().map(|p| p.local_rotations).collect();
         let gt_p: Vec<[Vec3; JOINT_COUNT]> = gt.iter().map(|p| p.world(&skeleton).map(|j| j.position_m)).collect();
         let m = sequence_metrics(&rotations, &gt_rot, &joints, &gt_p, f64::from(CANONICAL_FPS));
         let summary = mean_over_sequences(&[m], log.frames.len());
-        print!("\n{}", markdown_table(&[(format!("{} on {}", args.weights.display(), args.log.display()), summary)]));
+        let label = format!("{} on {} (fit {})", args.weights.display(), args.log.display(), args.fit);
+        print!("\n{}", markdown_table(&[(label, summary)]));
     } else {
         println!("(the log has no ground truth: no metrics)");
     }

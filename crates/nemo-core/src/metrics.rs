@@ -116,6 +116,56 @@ pub fn mean_over_sequences(per_sequence: &[Metrics], frames: usize) -> Summary {
     }
 }
 
+/// The arm joints a hand's re-entry can jerk: shoulder, elbow, wrist (left, right).
+pub const ARM_JOINTS: [[usize; 3]; 2] = [[16, 18, 20], [17, 19, 21]];
+
+/// Re-entry jumps of one sequence: at every frame t > 0 where a hand is tracked after being
+/// hidden at t − 1, the largest displacement from t − 1 to t of that arm's shoulder, elbow and
+/// wrist [m], for the prediction and for the ground truth at the same frames.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReentryJumps {
+    pub predicted_m: Vec<f64>,
+    pub ground_truth_m: Vec<f64>,
+}
+
+impl ReentryJumps {
+    pub fn of_sequence(pred_p: &[[Vec3; JOINT_COUNT]], gt_p: &[[Vec3; JOINT_COUNT]], tracked: &[[bool; 2]]) -> Self {
+        let mut out = Self::default();
+        let n = pred_p.len().min(gt_p.len()).min(tracked.len());
+        let jump = |p: &[[Vec3; JOINT_COUNT]], t: usize, arm: &[usize; 3]| {
+            arm.iter().map(|&j| f64::from((p[t][j] - p[t - 1][j]).length())).fold(0.0, f64::max)
+        };
+        for t in 1..n {
+            for (hand, arm) in ARM_JOINTS.iter().enumerate() {
+                if tracked[t][hand] && !tracked[t - 1][hand] {
+                    out.predicted_m.push(jump(pred_p, t, arm));
+                    out.ground_truth_m.push(jump(gt_p, t, arm));
+                }
+            }
+        }
+        out
+    }
+
+    pub fn extend(&mut self, other: &Self) {
+        self.predicted_m.extend_from_slice(&other.predicted_m);
+        self.ground_truth_m.extend_from_slice(&other.ground_truth_m);
+    }
+
+    pub fn events(&self) -> usize {
+        self.predicted_m.len()
+    }
+
+    /// Mean over the events (pooled over sequences: a clip with many re-entries weighs by them),
+    /// in cm, predicted and ground truth; `None` when no hand re-enters.
+    pub fn mean_cm(&self) -> Option<(f64, f64)> {
+        let n = self.events();
+        (n > 0).then(|| {
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
+            (mean(&self.predicted_m), mean(&self.ground_truth_m))
+        })
+    }
+}
+
 /// The Markdown table the Python evaluation prints, one row per (label, summary).
 pub fn markdown_table(rows: &[(String, Summary)]) -> String {
     let mut s = String::from(
@@ -182,6 +232,23 @@ mod tests {
         }
         let m = sequence_metrics(&pred, &gt, &p, &p, 60.0);
         assert!((m.mpjre_deg - 0.02f64.to_degrees() / 63.0).abs() < 1e-3, "{}", m.mpjre_deg);
+    }
+
+    #[test]
+    fn reentry_jump_counts_only_frames_where_a_hand_comes_back() {
+        let (_, p) = still(5);
+        let mut moved = p.clone();
+        moved[3][18].x = 0.05; // the left elbow jumps 5 cm at frame 3
+        moved[4][18].x = 0.05;
+        let tracked = [[true, false], [false, false], [false, true], [true, true], [true, true]];
+        let j = ReentryJumps::of_sequence(&moved, &p, &tracked);
+        // Events: right hand at frame 2, left hand at frame 3.
+        assert_eq!(j.events(), 2);
+        assert_eq!(j.predicted_m, vec![0.0, f64::from(0.05f32)]);
+        assert_eq!(j.ground_truth_m, vec![0.0, 0.0]);
+        let (pred_cm, gt_cm) = j.mean_cm().unwrap_or_default();
+        assert!((pred_cm - 2.5).abs() < 1e-5 && gt_cm == 0.0);
+        assert!(ReentryJumps::of_sequence(&p, &p, &[[true, true]; 5]).mean_cm().is_none());
     }
 
     #[test]

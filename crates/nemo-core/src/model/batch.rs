@@ -8,6 +8,7 @@ use super::engine::{Engine, Stream, thread_pool};
 use super::session::{BodyPose, MAX_THREADS, SettingError, UserHeight, body_pose_from_output, is_finite, rest_pose};
 use super::{HmdNemo, NetworkOutput};
 use crate::headset::{HmdFrame, Pose6};
+use crate::skeleton::Skeleton;
 use crate::tensor::kernels::Path;
 
 /// A frame count that does not match the batch.
@@ -93,6 +94,22 @@ impl<'m> SessionBatch<'m> {
             self.pool = None;
         }
         Ok(())
+    }
+
+    /// The skeleton stream `i`'s body is posed on (NeMo-22 scaled to its user), `None` when
+    /// `i` is out of range.
+    pub fn skeleton(&self, i: usize) -> Option<&Skeleton> {
+        self.streams.get(i).map(|s| &s.skeleton)
+    }
+
+    /// Stream `i`'s scale (user height / 1.745 m), `None` when `i` is out of range.
+    pub fn user_scale(&self, i: usize) -> Option<f32> {
+        self.streams.get(i).map(|s| s.scale)
+    }
+
+    /// Every stream's body of the last step (the rest pose before the first).
+    pub fn poses(&self) -> &[BodyPose] {
+        &self.poses
     }
 
     /// Stream `i`'s user height; a height out of range, or `i` out of range, is an error.

@@ -124,6 +124,17 @@ impl<'m> Session<'m> {
         self.stream.scale
     }
 
+    /// The skeleton the body is posed on (NeMo-22 scaled to the user): what a refinement of
+    /// the body onto the headset must run its forward kinematics on.
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.stream.skeleton
+    }
+
+    /// The body of the last step (the rest pose before the first).
+    pub fn pose(&self) -> &BodyPose {
+        &self.pose
+    }
+
     /// Start a new stream (a new user, a teleport): forget the past.
     pub fn reset(&mut self) {
         self.stream.reset();
