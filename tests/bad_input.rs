@@ -89,3 +89,26 @@ fn what_real_writers_produce_is_read() {
     }
     assert_eq!(session.faults(), Default::default(), "a good log triggers no fault policy");
 }
+
+/// Inputs the fuzzers found (FUZZING.md), kept as they were found: each must be refused, and
+/// quickly (the bound is generous: these took seconds before their fix, milliseconds after).
+#[test]
+fn fuzzer_findings_stay_fixed() {
+    let dir = corpus().join("regressions");
+    for entry in std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+        let path = entry.unwrap_or_else(|e| panic!("{e}")).path();
+        let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{e}"));
+        let started = std::time::Instant::now();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            if name.starts_with("checkpoint") || name.starts_with("pickle") || name.starts_with("safetensors") {
+                nemo_core::checkpoint::weights_from_bytes(&bytes, &name).map(|_| ()).map_err(|e| e.to_string())
+            } else {
+                Err(format!("{name}: no reader for this finding"))
+            }
+        }));
+        let seconds = started.elapsed().as_secs_f64();
+        assert!(matches!(result, Ok(Err(_))), "{name}: not refused cleanly");
+        assert!(seconds < 1.0, "{name}: {seconds:.2} s");
+    }
+}

@@ -21,7 +21,6 @@ fn every_bad_file_fails_the_cli_with_a_clear_error() {
     let text = std::fs::read_to_string(corpus.join("expected.json")).unwrap_or_else(|e| panic!("{e}"));
     let expected: BTreeMap<String, Vec<String>> = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
     let out = std::env::temp_dir().join(format!("nemo-bad-{}", std::process::id()));
-    let weights = root().join("weights/nemo.pt");
     let demo = root().join("demo/walk-ht.nemolog");
     let mut failures = Vec::new();
     for (name, wants) in &expected {

@@ -25,9 +25,10 @@ use std::collections::HashMap;
 /// The deepest nesting of tuples, lists and dicts accepted.
 pub const MAX_PICKLE_DEPTH: usize = 32;
 
-/// The most values memo stores and recalls may copy in all (a state_dict of N tensors
-/// copies about 20 N: 4 M allows 200 k tensors, and bounds the copies to ~200 MB).
-pub const MAX_PICKLE_RECALLED: usize = 1 << 22;
+/// The most values memo stores and recalls may copy in all, strings counted per 32 bytes
+/// (`torch.save` memoizes every object, about 50 values per tensor: 1 M allows 20 k
+/// tensors, and bounds the copies to ~100 MB).
+pub const MAX_PICKLE_RECALLED: usize = 1 << 20;
 
 /// Globals the unpickler recognises, each given a fixed meaning; nothing else may appear.
 pub const ALLOWED_GLOBALS: [(&str, &str); 7] = [
@@ -136,18 +137,24 @@ struct Machine<'a> {
     copied: usize,
 }
 
-/// A value's size in values (itself and all it holds) and its depth (a scalar's is 1).
-/// Recursion is bounded: every value on the stack or in the memo is at most
+/// A value's size in values (itself and all it holds, a string or a tensor's dimensions
+/// counted by their length too: cloning them costs that much) and its depth (a scalar's
+/// is 1). Recursion is bounded: every value on the stack or in the memo is at most
 /// MAX_PICKLE_DEPTH deep (checked where containers are built, `Machine::nest`).
 fn extent(v: &Value) -> (usize, usize) {
     let fold = |(n, d): (usize, usize), x: &Value| {
         let (xn, xd) = extent(x);
         (n.saturating_add(xn), d.max(xd + 1))
     };
+    // One value per 32 bytes of text or 4 dimensions, beside the value itself.
+    let text = |t: &str| 1 + t.len() / 32;
     match v {
         Value::Tuple(items) | Value::List(items) => items.iter().fold((1, 1), fold),
         Value::Dict(pairs) => pairs.iter().flat_map(|(k, v)| [k, v]).fold((1, 1), fold),
-        _ => (1, 1),
+        Value::Str(t) | Value::Storage { key: t, .. } => (text(t), 1),
+        Value::Global(m, n) => (text(m) + text(n), 1),
+        Value::Tensor(t) => (text(&t.storage_key) + (t.size.len() + t.stride.len()) / 4, 1),
+        Value::None | Value::Bool(_) | Value::Int(_) | Value::Float(_) | Value::Mark => (1, 1),
     }
 }
 
@@ -567,6 +574,24 @@ mod tests {
         assert!(e.message.contains("copy more than"), "{e}");
         // Refused early: within about log2 of the bound's steps (each step is 9 bytes).
         assert!(e.offset < 5 + 9 * 25, "{e}");
+    }
+
+    #[test]
+    fn recalling_a_long_string_is_charged_by_its_length() {
+        // A 64 KB string memoized once, then recalled 100 k times: 6.4 GB of copies were the
+        // strings counted as one value each.
+        let mut pickle = vec![0x80, 2, b'('];
+        pickle.push(b'X');
+        pickle.extend(65_536u32.to_le_bytes());
+        pickle.extend(std::iter::repeat_n(b'a', 65_536));
+        pickle.extend([b'q', 0]);
+        for _ in 0..100_000 {
+            pickle.extend([b'h', 0]);
+        }
+        pickle.extend([b'l', b'.']);
+        let e = read_state_dict(&pickle).expect_err("bounded");
+        assert!(e.message.contains("copy more than"), "{e}");
+        assert!(e.offset < 70_000, "refused after about 500 recalls, not 100 k: {e}");
     }
 
     #[test]
