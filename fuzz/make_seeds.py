@@ -44,6 +44,9 @@ def main():
         put("nemolog", demo.stem + "_head.nemolog", b"\n".join(lines[:30]) + b"\n")
         for k in (1, 2, 100, 500):
             put("nemolog_line", f"{demo.stem}_{k}.txt", lines[k])
+        # UDP: datagrams in order, then a burst out of order and one cut in half.
+        put("udp_stream", demo.stem + "_in_order.txt", b"\n".join(lines[1:20]))
+        put("udp_stream", demo.stem + "_burst.txt", b"\n".join(lines[1:5] + lines[10:6:-1] + [lines[11][:90]]))
     for f in sorted((BAD / "line").iterdir()):
         put("nemolog_line", f.name, f.read_bytes().split(b"\n")[1])
     # The session: records of 24 f32 (t, head p+q, left p+q, right p+q, two tracked flags).
