@@ -136,3 +136,28 @@ fn a_returning_hand_moves_the_arm_less_with_the_robust_fit_than_with_l2() {
     assert!(j_l2 > 0.0, "the demo must have a hand coming back");
     assert!(j_robust < j_l2);
 }
+
+#[test]
+fn non_finite_observations_never_reach_the_body() {
+    let m = model();
+    let log = demo("walk-mc.nemolog", 60);
+    let mut refiner = nemo_fit::refine::Refiner::new(FitSettings { mode: FitMode::L2, ..FitSettings::default() });
+    let mut session = Session::new(&m);
+    for (t, f) in log.frames.iter().enumerate() {
+        let network = *session.step(&f.hmd);
+        let mut frame = f.hmd;
+        match t % 3 {
+            0 => frame.head.position_m.x = f32::NAN,
+            1 => frame.left_hand = frame.left_hand.map(|mut h| {
+                h.position_m.y = f32::INFINITY;
+                h
+            }),
+            _ => {}
+        }
+        let body = refiner.refine(&network, &frame, session.skeleton(), session.user_scale());
+        assert!(body.joints_m.iter().all(|j| j.is_finite()), "frame {t}");
+        if t % 3 == 0 {
+            assert_eq!(bits(body), bits(&network), "a NaN head must leave the network's body");
+        }
+    }
+}

@@ -220,7 +220,22 @@ impl Refiner {
     /// user height / 1.745 m scales the headset's eye offset) onto the frame's observations.
     pub fn refine(&mut self, network: &BodyPose, frame: &HmdFrame, skeleton: &Skeleton, user_scale: f32) -> &BodyPose {
         self.hand_dropout_seen |= frame.left_hand.is_none() || frame.right_hand.is_none();
+        // What cannot be trusted is not fitted: a non-finite hand counts as untracked, a
+        // non-finite head (or body) leaves the network's body as it is.
+        let usable = |p: &nemo_core::headset::Pose6| p.position_m.is_finite() && p.rotation.is_finite();
+        let frame = &HmdFrame {
+            head: frame.head,
+            left_hand: frame.left_hand.filter(usable),
+            right_hand: frame.right_hand.filter(usable),
+        };
         let arm_anchors = self.arm_anchors(frame);
+        let network_finite = network.joints_m.iter().all(|j| j.is_finite())
+            && network.local_rotations.iter().all(|q| q.is_finite());
+        if !usable(&frame.head) || !network_finite {
+            self.pose = *network;
+            self.report = None;
+            return &self.pose;
+        }
         let Some(hand_loss) = self.hand_loss() else {
             self.pose = *network;
             self.report = None;
