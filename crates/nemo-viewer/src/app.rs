@@ -282,11 +282,11 @@ impl ViewerState {
                 self.playing = !self.playing;
             }
             if let Some(p) = &mut self.player {
-                if ui.button("◀").on_hover_text("previous frame (←)").clicked() {
+                if ui.button("Prev").on_hover_text("previous frame (Left)").clicked() {
                     let i = p.index();
                     p.seek(i.saturating_sub(1));
                 }
-                if ui.button("▶").on_hover_text("next frame (→)").clicked() {
+                if ui.button("Next").on_hover_text("next frame (Right)").clicked() {
                     p.step_forward();
                 }
                 let mut index = p.index();
@@ -308,7 +308,8 @@ impl ViewerState {
     fn settings_ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Log");
         ui.horizontal(|ui| {
-            ui.text_edit_singleline(&mut self.open_path);
+            let label = ui.label("path");
+            ui.add(egui::TextEdit::singleline(&mut self.open_path).desired_width(150.0)).labelled_by(label.id);
             if ui.button("Open").clicked() {
                 let path = PathBuf::from(self.open_path.trim());
                 let _ = self.open_log(&path);
@@ -388,7 +389,10 @@ impl ViewerState {
             self.retargeter.map.preset.name(),
             self.avatar.skeleton.joints.len()
         ));
-        ui.label(egui::RichText::new("drag: orbit · right-drag: pan · wheel: zoom\nSpace ←/→ Home End +/-").small());
+        ui.label(
+            egui::RichText::new("drag: orbit, right-drag: pan, wheel: zoom\nkeys: Space, Left/Right, Home, End, +/-")
+                .small(),
+        );
     }
 
     fn plots_ui(&mut self, ui: &mut egui::Ui) {
