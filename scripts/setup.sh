@@ -9,4 +9,12 @@ if [[ ! -x .venv/bin/python ]] || ! .venv/bin/python -c "import torch, safetenso
   python3 -m venv .venv
   .venv/bin/pip install --quiet --disable-pip-version-check -e "python[test]"
 fi
-cargo build --release --quiet -p nemo-cli
+# The viewer renders offscreen on Mesa's software Vulkan (lavapipe) where there is no GPU; CI
+# runs as root on a clean Debian machine, so install it there once (skipped when present).
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 && command -v apt-get >/dev/null && [[ $(id -u) == 0 ]]; then
+  echo "== installing Mesa's software renderers (mesa-vulkan-drivers) =="
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+    mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null
+fi
+cargo build --release --quiet -p nemo-cli -p nemo-viewer
