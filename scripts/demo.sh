@@ -22,5 +22,5 @@ echo "== no display: recording the viewer offscreen =="
 ./target/release/nemo-viewer --log demo/walk-ht.nemolog --weights weights/nemo.pt \
   --frame 300 --screenshot .cache/demo/walk-ht.png
 ./target/release/nemo-viewer --log demo/walk-ht.nemolog --weights weights/nemo.pt \
-  --record .cache/demo/walk-ht.apng --width 480 --height 270 --record-fps 30
+  --record .cache/demo/walk-ht.apng --width 320 --height 180 --record-fps 15
 echo "animation: .cache/demo/walk-ht.apng (animated PNG; open it in a browser), screenshot: .cache/demo/walk-ht.png"

@@ -111,7 +111,7 @@ pub fn record(h: &mut Headless, out: &Path, width: u32, height: u32, fps: u32) -
     encoder.set_depth(png::BitDepth::Eight);
     encoder.set_animated(count as u32, 0).context("APNG header")?;
     encoder.set_frame_delay(every as u16, 60).context("APNG frame delay")?;
-    encoder.set_compression(png::Compression::Fast);
+    encoder.set_compression(png::Compression::Balanced);
     let mut writer = encoder.write_header().with_context(|| format!("{}: APNG header", out.display()))?;
     for k in 0..count {
         // Every frame runs through the network (online); every `every`-th is drawn.
