@@ -101,7 +101,9 @@ fn fuzzer_findings_stay_fixed() {
         let started = std::time::Instant::now();
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let result = catch_unwind(AssertUnwindSafe(|| {
-            if name.starts_with("checkpoint") || name.starts_with("pickle") || name.starts_with("safetensors") {
+            if name.starts_with("pickle") {
+                nemo_core::checkpoint::read_state_dict(&bytes).map(|_| ()).map_err(|e| e.to_string())
+            } else if name.starts_with("checkpoint") || name.starts_with("safetensors") {
                 nemo_core::checkpoint::weights_from_bytes(&bytes, &name).map(|_| ()).map_err(|e| e.to_string())
             } else {
                 Err(format!("{name}: no reader for this finding"))
@@ -109,6 +111,7 @@ fn fuzzer_findings_stay_fixed() {
         }));
         let seconds = started.elapsed().as_secs_f64();
         assert!(matches!(result, Ok(Err(_))), "{name}: not refused cleanly");
+        println!("{name}: refused in {:.1} ms", seconds * 1e3);
         assert!(seconds < 1.0, "{name}: {seconds:.2} s");
     }
 }
