@@ -1,22 +1,39 @@
-//! Times nemo-fit's L-BFGS and argmin's (More–Thuente and Hager–Zhang line searches) on
-//! Rosenbrock-100 to the same gradient tolerance, and prints one JSON object per solver and
+//! Times nemo-fit's L-BFGS and argmin's (More–Thuente and Hager–Zhang line searches) on the
+//! same problems to the same gradient tolerance, and prints one JSON object per solver and
 //! case on stdout (read by `python/nemo_torch/bench_fit.py`, run by `scripts/bench_fit.sh`).
 //!
-//! `cargo run --release -p nemo-fit --example bench_rosenbrock -- [repetitions]`
+//! `cargo run --release -p nemo-fit --example bench_solvers -- [repetitions]`
 //!
-//! Every solver: start (−1.2, 1, −1.2, 1, …), memory 10, stop when the gradient norm is below
-//! `GRADIENT_TOLERANCE` (max-norm for nemo-fit, torch and scipy; argmin only offers the 2-norm,
-//! which is the stricter test), cost-change tests off (nemo-fit: `tolerance_change` 1e-15;
-//! argmin: `tol_cost` 0). A case is a function returning its rows; add one to `CASES`.
+//! Every solver: memory 10, stop when the gradient norm is below the case's tolerance
+//! (max-norm for nemo-fit, torch and scipy; argmin only offers the 2-norm, which is the
+//! stricter test), cost-change tests off (nemo-fit: `tolerance_change` 1e-15; argmin:
+//! `tol_cost` 0). A case is a function returning its rows; add one to `CASES`.
+//!
+//! Cases:
+//! - `rosenbrock_100`: Rosenbrock-100 from (−1.2, 1, −1.2, 1, …), tolerance 1e-5.
+//! - `fit_frame`: one frame's fitting energy, the problem `l2_left_robust_right` of
+//!   `tests/golden/fit/energy_torch.json` (33 parameters, from its x0), tolerance 1e-4
+//!   (`FIT_GRADIENT_TOLERANCE`; 1e-5 takes torch 448 iterations, see `bench_fit.py`).
+//!   nemo-fit evaluates `FittingEnergy` directly. argmin's `CostFunction` and `Gradient` both
+//!   wrap the same `FittingEnergy::cost_and_gradient` call (one keeps the cost, the other the
+//!   gradient), so each argmin evaluation of cost and gradient costs two energy calls; its
+//!   evaluation column counts them apart.
 
+use std::cell::RefCell;
 use std::hint::black_box;
 use std::io::Write;
+use std::path::PathBuf;
+use std::rc::Rc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use argmin::core::{CostFunction, Error, Executor, Gradient, State};
 use argmin::solver::linesearch::{HagerZhangLineSearch, MoreThuenteLineSearch};
 use argmin::solver::quasinewton::LBFGS;
+use glam::{DQuat, DVec3};
+use nemo_fit::energy::kinematics::{PARAMETER_COUNT, Prediction};
+use nemo_fit::energy::{EnergyWeights, FittingEnergy, HandLoss, Targets};
+use nemo_fit::robust::ScaledBarron;
 use nemo_fit::{Lbfgs, LbfgsConfig, Objective};
 use serde_json::{Value, json};
 
@@ -24,6 +41,8 @@ const DIMENSION: usize = 100;
 const HISTORY: usize = 10;
 const GRADIENT_TOLERANCE: f64 = 1e-5;
 const MAX_ITERATIONS: usize = 100_000;
+const FIT_GRADIENT_TOLERANCE: f64 = 1e-4;
+const FIT_PROBLEM: &str = "l2_left_robust_right";
 
 /// Rosenbrock in n-D, summed left to right (the golden fixtures' order).
 fn rosenbrock(x: &[f64], gradient: &mut [f64]) -> f64 {
@@ -146,7 +165,17 @@ fn argmin_hager_zhang() -> Solve {
     })
 }
 
-fn time(name: &str, solve: &Solve, repetitions: usize) -> Value {
+/// A case's cost and max |gradient| at a point (the table's last columns).
+type Check = Rc<dyn Fn(&[f64]) -> (f64, f64)>;
+
+fn rosenbrock_check() -> Check {
+    Rc::new(|x| {
+        let mut gradient = vec![0.0; x.len()];
+        (rosenbrock(x, &mut gradient), max_abs_gradient(x))
+    })
+}
+
+fn time(case: &str, name: &str, solve: &Solve, check: &Check, repetitions: usize) -> Value {
     let mut times_ms = Vec::with_capacity(repetitions);
     let mut last = None;
     for _ in 0..repetitions {
@@ -159,17 +188,16 @@ fn time(name: &str, solve: &Solve, repetitions: usize) -> Value {
     let median_ms = times_ms[times_ms.len() / 2];
     match last {
         Some(Ok((x, iterations, evaluations))) => {
-            let mut gradient = vec![0.0; x.len()];
-            let cost = rosenbrock(&x, &mut gradient);
+            let (cost, max_abs_gradient) = check(&x);
             json!({
-                "case": "rosenbrock_100", "solver": name, "median_ms": median_ms,
+                "case": case, "solver": name, "median_ms": median_ms,
                 "per_iteration_us": median_ms * 1e3 / iterations.max(1) as f64, "iterations": iterations,
-                "evaluations": evaluations, "final_cost": cost, "final_max_abs_gradient": max_abs_gradient(&x),
+                "evaluations": evaluations, "final_cost": cost, "final_max_abs_gradient": max_abs_gradient,
                 "repetitions": repetitions,
             })
         }
-        Some(Err(error)) => json!({"case": "rosenbrock_100", "solver": name, "error": error.to_string()}),
-        None => json!({"case": "rosenbrock_100", "solver": name, "error": "no repetitions"}),
+        Some(Err(error)) => json!({"case": case, "solver": name, "error": error.to_string()}),
+        None => json!({"case": case, "solver": name, "error": "no repetitions"}),
     }
 }
 
@@ -179,11 +207,204 @@ fn rosenbrock_100(repetitions: usize) -> Vec<Value> {
         ("argmin More-Thuente", argmin_more_thuente()),
         ("argmin Hager-Zhang", argmin_hager_zhang()),
     ];
-    solvers.iter().map(|(name, solve)| time(name, solve, repetitions)).collect()
+    let check = rosenbrock_check();
+    solvers.iter().map(|(name, solve)| time("rosenbrock_100", name, solve, &check, repetitions)).collect()
+}
+
+// ---- fit_frame: one frame's fitting energy from the torch-golden fixtures ----
+
+/// One fixture frame, owned (the energy borrows it).
+struct FitCase {
+    prediction: Prediction,
+    targets: Targets,
+    previous: Option<[f64; PARAMETER_COUNT]>,
+    weights: EnergyWeights,
+    x0: Vec<f64>,
+}
+
+impl FitCase {
+    fn energy(&self) -> FittingEnergy<'_> {
+        FittingEnergy::new(&self.prediction, &self.targets, self.previous.as_ref(), self.weights)
+    }
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array().map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect()).unwrap_or_default()
+}
+
+fn vec3(v: &Value) -> DVec3 {
+    let f = floats(v);
+    DVec3::new(f[0], f[1], f[2])
+}
+
+/// The fixture problem `FIT_PROBLEM` (parsed as `crates/nemo-fit/tests/torch_energy.rs` does).
+fn fit_case() -> FitCase {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/golden/fit/energy_torch.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let v: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let problem = v["problems"]
+        .as_array()
+        .and_then(|p| p.iter().find(|p| p["name"] == FIT_PROBLEM))
+        .unwrap_or_else(|| panic!("{}: no problem {FIT_PROBLEM}", path.display()));
+    let frame = &problem["frame"];
+    let local: Vec<DQuat> = frame["local_wxyz"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|q| {
+                    let q = floats(q);
+                    DQuat::from_xyzw(q[1], q[2], q[3], q[0])
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let offsets: Vec<DVec3> = frame["offsets_m"].as_array().map(|a| a.iter().map(vec3).collect()).unwrap_or_default();
+    let prediction = Prediction {
+        local_rotations: std::array::from_fn(|j| local[j]),
+        root_m: vec3(&frame["root_m"]),
+        offsets_m: std::array::from_fn(|j| offsets[j]),
+    };
+    let hands = std::array::from_fn(|k| {
+        let h = &frame["hands"][k];
+        if h.is_null() {
+            return None;
+        }
+        let loss = match h["loss"].as_str() {
+            Some("l2") => HandLoss::L2,
+            Some("robust") => {
+                let r = &h["robust"];
+                let get = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+                HandLoss::Robust(ScaledBarron { a: get("a"), b: get("b"), c: get("c") })
+            }
+            other => panic!("unknown loss {other:?}"),
+        };
+        Some((vec3(&h["target_m"]), loss))
+    });
+    let w = &frame["weights"];
+    let get = |k: &str| w[k].as_f64().unwrap_or_else(|| panic!("weight {k} missing"));
+    let weights = EnergyWeights {
+        scale: get("scale"),
+        head: get("head"),
+        hand_l2: get("hand_l2"),
+        pose: get("pose"),
+        root: get("root"),
+        smooth_pose: get("smooth_pose"),
+        smooth_root: get("smooth_root"),
+    };
+    let previous = (!frame["previous"].is_null()).then(|| {
+        let p = floats(&frame["previous"]);
+        std::array::from_fn(|i| p[i])
+    });
+    let arm_anchors = std::array::from_fn(|k| {
+        let a = &frame["arm_anchors"][k];
+        (!a.is_null()).then(|| {
+            let p: Vec<DVec3> = a["positions_m"].as_array().map(|v| v.iter().map(vec3).collect()).unwrap_or_default();
+            ([p[0], p[1], p[2]], a["weight"].as_f64().unwrap_or(f64::NAN))
+        })
+    });
+    FitCase {
+        prediction,
+        targets: Targets { head_m: vec3(&frame["head_m"]), hands, arm_anchors },
+        previous,
+        weights,
+        x0: floats(&problem["x0"]),
+    }
+}
+
+/// argmin's view of the energy: `cost` and `gradient` each make one full
+/// `cost_and_gradient` call (the energy computes both together) and keep their half.
+struct ArgminEnergy<'a> {
+    energy: RefCell<FittingEnergy<'a>>,
+}
+
+impl ArgminEnergy<'_> {
+    fn evaluate(&self, x: &[f64]) -> (f64, Vec<f64>) {
+        let mut gradient = vec![0.0; PARAMETER_COUNT];
+        let cost = self.energy.borrow_mut().cost_and_gradient(x, &mut gradient);
+        (cost, gradient)
+    }
+}
+
+impl CostFunction for ArgminEnergy<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, Error> {
+        ARGMIN_COSTS.fetch_add(1, Ordering::Relaxed);
+        Ok(self.evaluate(x).0)
+    }
+}
+
+impl Gradient for ArgminEnergy<'_> {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+    fn gradient(&self, x: &Vec<f64>) -> Result<Vec<f64>, Error> {
+        ARGMIN_GRADIENTS.fetch_add(1, Ordering::Relaxed);
+        Ok(self.evaluate(x).1)
+    }
+}
+
+fn fit_frame(repetitions: usize) -> Vec<Value> {
+    let case = Rc::new(fit_case());
+    let nemo: Solve = {
+        let case = case.clone();
+        Box::new(move || {
+            let config = LbfgsConfig::default()
+                .with_history_size(HISTORY)
+                .with_learning_rate(1.0)
+                .with_max_iterations(MAX_ITERATIONS)
+                .with_max_evaluations(10 * MAX_ITERATIONS)
+                .with_tolerance_grad(FIT_GRADIENT_TOLERANCE)
+                .with_tolerance_change(1e-15);
+            let mut solver = Lbfgs::new(PARAMETER_COUNT, config);
+            let mut energy = case.energy();
+            let mut x = case.x0.clone();
+            let report = solver.step(&mut energy, &mut x);
+            Ok((x, report.iterations, format!("{} cost+gradient", report.evaluations)))
+        })
+    };
+    let more_thuente: Solve = {
+        let case = case.clone();
+        Box::new(move || {
+            argmin_reset();
+            let solver = LBFGS::new(MoreThuenteLineSearch::new(), HISTORY)
+                .with_tolerance_grad(FIT_GRADIENT_TOLERANCE)?
+                .with_tolerance_cost(0.0)?;
+            let problem = ArgminEnergy { energy: RefCell::new(case.energy()) };
+            let result = Executor::new(problem, solver)
+                .configure(|state| state.param(case.x0.clone()).max_iters(MAX_ITERATIONS as u64))
+                .run()?;
+            Ok(argmin_outcome(result.state()))
+        })
+    };
+    let hager_zhang: Solve = {
+        let case = case.clone();
+        Box::new(move || {
+            argmin_reset();
+            let solver = LBFGS::new(HagerZhangLineSearch::new(), HISTORY)
+                .with_tolerance_grad(FIT_GRADIENT_TOLERANCE)?
+                .with_tolerance_cost(0.0)?;
+            let problem = ArgminEnergy { energy: RefCell::new(case.energy()) };
+            let result = Executor::new(problem, solver)
+                .configure(|state| state.param(case.x0.clone()).max_iters(MAX_ITERATIONS as u64))
+                .run()?;
+            Ok(argmin_outcome(result.state()))
+        })
+    };
+    let check: Check = {
+        let case = case.clone();
+        Rc::new(move |x| {
+            let mut gradient = [0.0; PARAMETER_COUNT];
+            let cost = case.energy().cost_and_gradient(x, &mut gradient);
+            (cost, gradient.iter().fold(0.0, |m, g| m.max(g.abs())))
+        })
+    };
+    let solvers: [(&str, Solve); 3] =
+        [("nemo-fit", nemo), ("argmin More-Thuente", more_thuente), ("argmin Hager-Zhang", hager_zhang)];
+    solvers.iter().map(|(name, solve)| time("fit_frame", name, solve, &check, repetitions)).collect()
 }
 
 /// The cases; each returns one row per solver.
-const CASES: [fn(usize) -> Vec<Value>; 1] = [rosenbrock_100];
+const CASES: [fn(usize) -> Vec<Value>; 2] = [rosenbrock_100, fit_frame];
 
 fn main() {
     let repetitions = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(21);
