@@ -7,6 +7,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# Built on its own (not beside nemo-cli in setup.sh): the same feature set as `cargo test
+# --workspace` would otherwise differ and compile the UI stack twice on CI.
+cargo build --release --quiet -p nemo-viewer
 mkdir -p .cache/demo
 # lavapipe warns about a missing runtime directory on headless machines.
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}

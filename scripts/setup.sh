@@ -17,4 +17,4 @@ if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 && command -v apt-
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
     mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null
 fi
-cargo build --release --quiet -p nemo-cli -p nemo-viewer
+cargo build --release --quiet -p nemo-cli
