@@ -165,6 +165,14 @@ pub fn run(args: &Args) -> Result<()> {
         json["reentry_jump_cm"] = pred_cm.into();
         json["reentry_jump_gt_cm"] = gt_cm.into();
         json["reentry_events"] = jumps.events().into();
+        if let Some((pred_cm, gt_cm)) = jumps.window_mean_cm() {
+            println!(
+                "largest per-frame arm displacement over the {} frames from a re-entry: {pred_cm:.2} cm (ground truth {gt_cm:.2} cm)",
+                nemo_core::metrics::REENTRY_WINDOW_FRAMES
+            );
+            json["reentry_window_jump_cm"] = pred_cm.into();
+            json["reentry_window_jump_gt_cm"] = gt_cm.into();
+        }
     }
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&json)?)

@@ -126,7 +126,15 @@ pub const ARM_JOINTS: [[usize; 3]; 2] = [[16, 18, 20], [17, 19, 21]];
 pub struct ReentryJumps {
     pub predicted_m: Vec<f64>,
     pub ground_truth_m: Vec<f64>,
+    /// The largest frame-to-frame displacement over the re-entry frame and the
+    /// [`REENTRY_WINDOW_FRAMES`] − 1 after it (while the hand stays tracked): a jump that a
+    /// smoother merely postpones shows here.
+    pub predicted_window_m: Vec<f64>,
+    pub ground_truth_window_m: Vec<f64>,
 }
+
+/// Frames (at 60 Hz: 1/6 s) over which [`ReentryJumps`] also looks for a postponed jump.
+pub const REENTRY_WINDOW_FRAMES: usize = 10;
 
 impl ReentryJumps {
     pub fn of_sequence(pred_p: &[[Vec3; JOINT_COUNT]], gt_p: &[[Vec3; JOINT_COUNT]], tracked: &[[bool; 2]]) -> Self {
@@ -140,6 +148,15 @@ impl ReentryJumps {
                 if tracked[t][hand] && !tracked[t - 1][hand] {
                     out.predicted_m.push(jump(pred_p, t, arm));
                     out.ground_truth_m.push(jump(gt_p, t, arm));
+                    let end = (t + REENTRY_WINDOW_FRAMES).min(n);
+                    let window = (t..end).take_while(|&k| tracked[k][hand]);
+                    let (mut p, mut g) = (0.0f64, 0.0f64);
+                    for k in window {
+                        p = p.max(jump(pred_p, k, arm));
+                        g = g.max(jump(gt_p, k, arm));
+                    }
+                    out.predicted_window_m.push(p);
+                    out.ground_truth_window_m.push(g);
                 }
             }
         }
@@ -149,6 +166,8 @@ impl ReentryJumps {
     pub fn extend(&mut self, other: &Self) {
         self.predicted_m.extend_from_slice(&other.predicted_m);
         self.ground_truth_m.extend_from_slice(&other.ground_truth_m);
+        self.predicted_window_m.extend_from_slice(&other.predicted_window_m);
+        self.ground_truth_window_m.extend_from_slice(&other.ground_truth_window_m);
     }
 
     pub fn events(&self) -> usize {
@@ -162,6 +181,15 @@ impl ReentryJumps {
         (n > 0).then(|| {
             let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
             (mean(&self.predicted_m), mean(&self.ground_truth_m))
+        })
+    }
+
+    /// [`Self::mean_cm`] of the window maxima.
+    pub fn window_mean_cm(&self) -> Option<(f64, f64)> {
+        let n = self.events();
+        (n > 0).then(|| {
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
+            (mean(&self.predicted_window_m), mean(&self.ground_truth_window_m))
         })
     }
 }
@@ -249,6 +277,12 @@ mod tests {
         let (pred_cm, gt_cm) = j.mean_cm().unwrap_or_default();
         assert!((pred_cm - 2.5).abs() < 1e-5 && gt_cm == 0.0);
         assert!(ReentryJumps::of_sequence(&p, &p, &[[true, true]; 5]).mean_cm().is_none());
+        // A jump one frame after the re-entry shows in the window, not at the re-entry frame.
+        let mut late = p.clone();
+        late[4][18].x = 0.05;
+        let j = ReentryJumps::of_sequence(&late, &p, &tracked);
+        assert_eq!(j.predicted_m, vec![0.0, 0.0]);
+        assert_eq!(j.predicted_window_m, vec![0.0, f64::from(0.05f32)]); // the right arm does not move
     }
 
     #[test]

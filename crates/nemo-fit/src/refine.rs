@@ -229,8 +229,8 @@ impl Refiner {
             right_hand: frame.right_hand.filter(usable),
         };
         let arm_anchors = self.arm_anchors(frame);
-        let network_finite = network.joints_m.iter().all(|j| j.is_finite())
-            && network.local_rotations.iter().all(|q| q.is_finite());
+        let network_finite =
+            network.joints_m.iter().all(|j| j.is_finite()) && network.local_rotations.iter().all(|q| q.is_finite());
         if !usable(&frame.head) || !network_finite {
             self.pose = *network;
             self.report = None;
