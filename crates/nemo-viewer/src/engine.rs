@@ -1,10 +1,10 @@
 //! What turns headset frames into bodies, behind one small trait so the viewer does not care
 //! whether it runs the network alone or the network and the fit.
 //!
-//! **The fit hook.** `nemo_fit::refine::RefinedSession` (the network plus its online refinement)
-//! plugs in by implementing [`BodyEngine`] for it — `step` returning the refined body and
-//! `network_pose()` as the raw one, `set_mode` for the toggle, `last_fit_seconds()` for the plot —
-//! and changing the one line `pub type ViewerEngine = …` below.
+//! [`NetworkEngine`] runs `Session` alone; [`FitEngine`] runs `nemo_fit::refine::RefinedSession`
+//! (the network plus its online refinement onto the headset signal): its refined body is shown,
+//! its `network_pose()` is the raw one, `set_mode` is the fit toggle and `last_fit_seconds()`
+//! the fit-time plot. `pub type ViewerEngine = …` below is the one line that picks.
 
 use std::time::Instant;
 
@@ -100,12 +100,61 @@ impl BodyEngine for NetworkEngine {
     fn set_fit(&mut self, _choice: FitChoice) {}
 }
 
-/// The engine the viewer runs: the one line to change when the fit lands.
-pub type ViewerEngine = NetworkEngine;
+/// The network and nemo-fit's online refinement.
+#[derive(Debug, Clone)]
+pub struct FitEngine {
+    session: nemo_fit::refine::RefinedSession<'static>,
+}
+
+impl FitEngine {
+    /// Starts with the paper's choice (`Auto`: L2 with controllers, robust once a hand drops out).
+    pub fn new(model: &'static HmdNemo) -> Self {
+        Self { session: nemo_fit::refine::RefinedSession::new(model, nemo_fit::refine::FitMode::Auto) }
+    }
+}
+
+impl BodyEngine for FitEngine {
+    fn step(&mut self, frame: &HmdFrame) -> StepOutput {
+        let started = Instant::now();
+        let body = *self.session.step(frame);
+        let total_s = started.elapsed().as_secs_f64();
+        let fit_s = self.session.last_fit_seconds().min(total_s);
+        StepOutput { body, network: *self.session.network_pose(), network_s: total_s - fit_s, fit_s }
+    }
+
+    fn reset(&mut self) {
+        self.session.reset();
+    }
+
+    fn set_user_height(&mut self, height: UserHeight) -> Result<(), String> {
+        self.session.session_mut().set_user_height(height).map_err(|e| e.to_string())
+    }
+
+    fn skeleton(&self) -> Skeleton {
+        self.session.session().skeleton().clone()
+    }
+
+    fn has_fit(&self) -> bool {
+        true
+    }
+
+    fn set_fit(&mut self, choice: FitChoice) {
+        use nemo_fit::refine::FitMode;
+        self.session.set_mode(match choice {
+            FitChoice::None => FitMode::None,
+            FitChoice::L2 => FitMode::L2,
+            FitChoice::Robust => FitMode::Robust,
+            FitChoice::Auto => FitMode::Auto,
+        });
+    }
+}
+
+/// The engine the viewer runs (the one line that picks; `NetworkEngine` runs without the fit).
+pub type ViewerEngine = FitEngine;
 
 /// Build the viewer's engine on a model that lives for the whole process.
 pub fn viewer_engine(model: &'static HmdNemo) -> ViewerEngine {
-    NetworkEngine::new(model)
+    FitEngine::new(model)
 }
 
 /// Load weights for the rest of the process: the viewer's sessions borrow the model, and the

@@ -82,6 +82,7 @@ impl<E: BodyEngine> Player<E> {
             _ => Scenario::Mc,
         };
         let has_ground_truth = resampled.has_ground_truth();
+        let default_fit = if engine.has_fit() { FitChoice::Auto } else { FitChoice::None };
         let mut player = Self {
             log_name: log_name.to_string(),
             frames: resampled.frames,
@@ -91,7 +92,8 @@ impl<E: BodyEngine> Player<E> {
             consumed: 0,
             current: None,
             stats: Vec::new(),
-            settings: Settings { scenario, height: UserHeight::Estimate, fit: FitChoice::None },
+            // The paper's fit when the engine has one (HMD-NeMo's results include it).
+            settings: Settings { scenario, height: UserHeight::Estimate, fit: default_fit },
             frustum: Frustum::default(),
             has_ground_truth,
         };
