@@ -148,10 +148,12 @@ fn non_finite_observations_never_reach_the_body() {
         let mut frame = f.hmd;
         match t % 3 {
             0 => frame.head.position_m.x = f32::NAN,
-            1 => frame.left_hand = frame.left_hand.map(|mut h| {
-                h.position_m.y = f32::INFINITY;
-                h
-            }),
+            1 => {
+                frame.left_hand = frame.left_hand.map(|mut h| {
+                    h.position_m.y = f32::INFINITY;
+                    h
+                })
+            }
             _ => {}
         }
         let body = refiner.refine(&network, &frame, session.skeleton(), session.user_scale());
