@@ -22,7 +22,6 @@
 use std::cell::RefCell;
 use std::hint::black_box;
 use std::io::Write;
-use std::path::PathBuf;
 use std::rc::Rc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -30,12 +29,13 @@ use std::time::Instant;
 use argmin::core::{CostFunction, Error, Executor, Gradient, State};
 use argmin::solver::linesearch::{HagerZhangLineSearch, MoreThuenteLineSearch};
 use argmin::solver::quasinewton::LBFGS;
-use glam::{DQuat, DVec3};
-use nemo_fit::energy::kinematics::{PARAMETER_COUNT, Prediction};
-use nemo_fit::energy::{EnergyWeights, FittingEnergy, HandLoss, Targets};
-use nemo_fit::robust::ScaledBarron;
+use nemo_fit::energy::FittingEnergy;
+use nemo_fit::energy::kinematics::PARAMETER_COUNT;
 use nemo_fit::{Lbfgs, LbfgsConfig, Objective};
 use serde_json::{Value, json};
+
+#[path = "../tests/common/energy_fixture.rs"]
+mod energy_fixture;
 
 const DIMENSION: usize = 100;
 const HISTORY: usize = 10;
@@ -213,102 +213,26 @@ fn rosenbrock_100(repetitions: usize) -> Vec<Value> {
 
 // ---- fit_frame: one frame's fitting energy from the torch-golden fixtures ----
 
-/// One fixture frame, owned (the energy borrows it).
+/// One fixture frame and its start point, owned (the energy borrows it).
 struct FitCase {
-    prediction: Prediction,
-    targets: Targets,
-    previous: Option<[f64; PARAMETER_COUNT]>,
-    weights: EnergyWeights,
+    frame: energy_fixture::Case,
     x0: Vec<f64>,
 }
 
 impl FitCase {
     fn energy(&self) -> FittingEnergy<'_> {
-        FittingEnergy::new(&self.prediction, &self.targets, self.previous.as_ref(), self.weights)
+        self.frame.energy()
     }
 }
 
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect()).unwrap_or_default()
-}
-
-fn vec3(v: &Value) -> DVec3 {
-    let f = floats(v);
-    DVec3::new(f[0], f[1], f[2])
-}
-
-/// The fixture problem `FIT_PROBLEM` (parsed as `crates/nemo-fit/tests/torch_energy.rs` does).
+/// The fixture problem `FIT_PROBLEM` (`tests/common/energy_fixture.rs` parses it).
 fn fit_case() -> FitCase {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/golden/fit/energy_torch.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let v: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let v = energy_fixture::fixtures();
     let problem = v["problems"]
         .as_array()
         .and_then(|p| p.iter().find(|p| p["name"] == FIT_PROBLEM))
-        .unwrap_or_else(|| panic!("{}: no problem {FIT_PROBLEM}", path.display()));
-    let frame = &problem["frame"];
-    let local: Vec<DQuat> = frame["local_wxyz"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .map(|q| {
-                    let q = floats(q);
-                    DQuat::from_xyzw(q[1], q[2], q[3], q[0])
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    let offsets: Vec<DVec3> = frame["offsets_m"].as_array().map(|a| a.iter().map(vec3).collect()).unwrap_or_default();
-    let prediction = Prediction {
-        local_rotations: std::array::from_fn(|j| local[j]),
-        root_m: vec3(&frame["root_m"]),
-        offsets_m: std::array::from_fn(|j| offsets[j]),
-    };
-    let hands = std::array::from_fn(|k| {
-        let h = &frame["hands"][k];
-        if h.is_null() {
-            return None;
-        }
-        let loss = match h["loss"].as_str() {
-            Some("l2") => HandLoss::L2,
-            Some("robust") => {
-                let r = &h["robust"];
-                let get = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-                HandLoss::Robust(ScaledBarron { a: get("a"), b: get("b"), c: get("c") })
-            }
-            other => panic!("unknown loss {other:?}"),
-        };
-        Some((vec3(&h["target_m"]), loss))
-    });
-    let w = &frame["weights"];
-    let get = |k: &str| w[k].as_f64().unwrap_or_else(|| panic!("weight {k} missing"));
-    let weights = EnergyWeights {
-        scale: get("scale"),
-        head: get("head"),
-        hand_l2: get("hand_l2"),
-        pose: get("pose"),
-        root: get("root"),
-        smooth_pose: get("smooth_pose"),
-        smooth_root: get("smooth_root"),
-    };
-    let previous = (!frame["previous"].is_null()).then(|| {
-        let p = floats(&frame["previous"]);
-        std::array::from_fn(|i| p[i])
-    });
-    let arm_anchors = std::array::from_fn(|k| {
-        let a = &frame["arm_anchors"][k];
-        (!a.is_null()).then(|| {
-            let p: Vec<DVec3> = a["positions_m"].as_array().map(|v| v.iter().map(vec3).collect()).unwrap_or_default();
-            ([p[0], p[1], p[2]], a["weight"].as_f64().unwrap_or(f64::NAN))
-        })
-    });
-    FitCase {
-        prediction,
-        targets: Targets { head_m: vec3(&frame["head_m"]), hands, arm_anchors },
-        previous,
-        weights,
-        x0: floats(&problem["x0"]),
-    }
+        .unwrap_or_else(|| panic!("energy_torch.json: no problem {FIT_PROBLEM}"));
+    FitCase { frame: energy_fixture::case(&problem["frame"]), x0: energy_fixture::floats(&problem["x0"]) }
 }
 
 /// argmin's view of the energy: `cost` and `gradient` each make one full
