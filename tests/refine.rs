@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use nemo_core::headset::EYES_FROM_HEAD_JOINT_M;
 use nemo_core::log::{TrackingLog, read_log, resample};
+use nemo_core::metrics::ReentryJumps;
 use nemo_core::model::{BodyPose, HmdNemo, Session};
 use nemo_core::skeleton::joint;
 use nemo_fit::refine::{FitMode, FitSettings, RefinedBatch, RefinedSession};
@@ -114,20 +115,12 @@ fn same_bits_at_any_thread_count_and_in_a_batch() {
 fn a_returning_hand_moves_the_arm_less_with_the_robust_fit_than_with_l2() {
     let m = model();
     let log = demo("walk-ht.nemolog", 1200);
+    let tracked: Vec<[bool; 2]> =
+        log.frames.iter().map(|f| [f.hmd.left_hand.is_some(), f.hmd.right_hand.is_some()]).collect();
+    // The largest re-entry jump (nemo eval's metric; the ground truth side is not used here).
     let jump = |bodies: &[BodyPose]| {
-        let mut worst = 0.0f32;
-        for t in 1..log.frames.len() {
-            for (hand, arm) in nemo_core::metrics::ARM_JOINTS.iter().enumerate() {
-                let now = [log.frames[t].hmd.left_hand, log.frames[t].hmd.right_hand][hand].is_some();
-                let before = [log.frames[t - 1].hmd.left_hand, log.frames[t - 1].hmd.right_hand][hand].is_some();
-                if now && !before {
-                    for &j in arm {
-                        worst = worst.max((bodies[t].joints_m[j] - bodies[t - 1].joints_m[j]).length());
-                    }
-                }
-            }
-        }
-        worst
+        let joints: Vec<_> = bodies.iter().map(|b| b.joints_m).collect();
+        ReentryJumps::of_sequence(&joints, &joints, &tracked).predicted_m.into_iter().fold(0.0, f64::max) as f32
     };
     let (l2, _) = run(&m, &log, FitMode::L2, 1);
     let (robust, _) = run(&m, &log, FitMode::Robust, 1);

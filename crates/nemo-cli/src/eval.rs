@@ -53,20 +53,12 @@ pub struct Args {
     subset: Subset,
 }
 
-/// What the headset observed at frame `f` of a prepared clip under `scenario`: the true head
-/// and wrists, each hand only while it is tracked.
-fn observed_frame(clip: &PreparedClip, f: usize, scenario: Scenario, skeleton: &Skeleton) -> HmdFrame {
-    let mut frame = hmd_frame_from_body(&clip.motion.poses[f].world(skeleton));
-    if scenario == Scenario::Ht {
-        let [left, right] = clip.visible_ht[f];
-        if !left {
-            frame.left_hand = None;
-        }
-        if !right {
-            frame.right_hand = None;
-        }
-    }
-    frame
+/// What the headset observed at frame `f` of a prepared clip: the true head and wrists, each
+/// hand only while it is tracked (`[left, right]`).
+fn observed_frame(clip: &PreparedClip, f: usize, tracked: [bool; 2], skeleton: &Skeleton) -> HmdFrame {
+    let frame = hmd_frame_from_body(&clip.motion.poses[f].world(skeleton));
+    let [left, right] = tracked;
+    HmdFrame { left_hand: frame.left_hand.filter(|_| left), right_hand: frame.right_hand.filter(|_| right), ..frame }
 }
 
 /// Whether each hand is tracked at each frame of a clip under `scenario`.
@@ -89,10 +81,10 @@ pub fn predict(
     let mut refiner = Refiner::new(FitSettings { mode: fit, ..FitSettings::default() });
     let mut rotations = Vec::with_capacity(clip.motion.len());
     let mut joints = Vec::with_capacity(clip.motion.len());
-    for f in 0..clip.motion.len() {
-        let (features, observed): (&[f32; FEATURE_COUNT], [bool; 2]) = match scenario {
-            Scenario::Mc => (&clip.features_mc[f], [true, true]),
-            Scenario::Ht => (&clip.features_ht[f], clip.visible_ht[f]),
+    for (f, &observed) in tracked(clip, scenario).iter().enumerate() {
+        let features: &[f32; FEATURE_COUNT] = match scenario {
+            Scenario::Mc => &clip.features_mc[f],
+            Scenario::Ht => &clip.features_ht[f],
         };
         let out = session.step_features(features, observed, None);
         let heading =
@@ -101,7 +93,7 @@ pub fn predict(
         let body = if fit == FitMode::None {
             network
         } else {
-            *refiner.refine(&network, &observed_frame(clip, f, scenario, skeleton), skeleton, 1.0)
+            *refiner.refine(&network, &observed_frame(clip, f, observed, skeleton), skeleton, 1.0)
         };
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
@@ -116,10 +108,7 @@ pub fn run(args: &Args) -> Result<()> {
     let skeleton = Skeleton::neutral();
     let mut clips = split_clips(&args.data, &args.split)?;
     if args.subset == Subset::Validation {
-        clips.retain(|path| {
-            let name = path.strip_prefix(&args.data).unwrap_or(path).to_string_lossy().replace('\\', "/");
-            crc32fast::hash(name.as_bytes()) % 20 == 0
-        });
+        clips.retain(|path| crc32fast::hash(crate::prepare::clip_name(&args.data, path).as_bytes()) % 20 == 0);
     }
     let bar = ProgressBar::new(clips.len() as u64).with_style(
         ProgressStyle::with_template("eval [{bar:40}] {pos}/{len} clips, ETA {eta}")

@@ -58,7 +58,9 @@ pub fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
-fn clip_name(data: &Path, path: &Path) -> String {
+/// A clip's name: its path inside the data folder with `/` separators (what training's
+/// validation split hashes).
+pub(crate) fn clip_name(data: &Path, path: &Path) -> String {
     path.strip_prefix(data).unwrap_or(path).to_string_lossy().replace('\\', "/")
 }
 

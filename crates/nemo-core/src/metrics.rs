@@ -177,20 +177,18 @@ impl ReentryJumps {
     /// Mean over the events (pooled over sequences: a clip with many re-entries weighs by them),
     /// in cm, predicted and ground truth; `None` when no hand re-enters.
     pub fn mean_cm(&self) -> Option<(f64, f64)> {
-        let n = self.events();
-        (n > 0).then(|| {
-            let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
-            (mean(&self.predicted_m), mean(&self.ground_truth_m))
-        })
+        self.means_cm(&self.predicted_m, &self.ground_truth_m)
     }
 
     /// [`Self::mean_cm`] of the window maxima.
     pub fn window_mean_cm(&self) -> Option<(f64, f64)> {
+        self.means_cm(&self.predicted_window_m, &self.ground_truth_window_m)
+    }
+
+    fn means_cm(&self, predicted_m: &[f64], ground_truth_m: &[f64]) -> Option<(f64, f64)> {
         let n = self.events();
-        (n > 0).then(|| {
-            let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
-            (mean(&self.predicted_window_m), mean(&self.ground_truth_window_m))
-        })
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
+        (n > 0).then(|| (mean(predicted_m), mean(ground_truth_m)))
     }
 }
 

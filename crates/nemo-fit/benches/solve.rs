@@ -9,6 +9,9 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nemo_fit::{Lbfgs, LbfgsConfig, Objective};
 
+#[path = "../tests/common/rosenbrock.rs"]
+mod rosenbrock;
+
 const DIMENSION: usize = 100;
 
 struct Rosenbrock;
@@ -19,16 +22,7 @@ impl Objective<f64> for Rosenbrock {
     }
 
     fn cost_and_gradient(&mut self, x: &[f64], gradient: &mut [f64]) -> f64 {
-        gradient.iter_mut().for_each(|g| *g = 0.0);
-        let mut cost = 0.0;
-        for i in 0..x.len() - 1 {
-            let a = x[i + 1] - x[i] * x[i];
-            let b = 1.0 - x[i];
-            cost += 100.0 * a * a + b * b;
-            gradient[i] += -400.0 * x[i] * a - 2.0 * b;
-            gradient[i + 1] += 200.0 * a;
-        }
-        cost
+        rosenbrock::rosenbrock(x, gradient)
     }
 }
 

@@ -26,7 +26,7 @@ use std::rc::Rc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use argmin::core::{CostFunction, Error, Executor, Gradient, State};
+use argmin::core::{CostFunction, Error, Executor, Gradient, IterState, Solver, State};
 use argmin::solver::linesearch::{HagerZhangLineSearch, MoreThuenteLineSearch};
 use argmin::solver::quasinewton::LBFGS;
 use nemo_fit::energy::FittingEnergy;
@@ -36,6 +36,10 @@ use serde_json::{Value, json};
 
 #[path = "../tests/common/energy_fixture.rs"]
 mod energy_fixture;
+#[path = "../tests/common/rosenbrock.rs"]
+mod rosenbrock;
+
+use rosenbrock::rosenbrock;
 
 const DIMENSION: usize = 100;
 const HISTORY: usize = 10;
@@ -43,20 +47,6 @@ const GRADIENT_TOLERANCE: f64 = 1e-5;
 const MAX_ITERATIONS: usize = 100_000;
 const FIT_GRADIENT_TOLERANCE: f64 = 1e-4;
 const FIT_PROBLEM: &str = "l2_left_robust_right";
-
-/// Rosenbrock in n-D, summed left to right (the golden fixtures' order).
-fn rosenbrock(x: &[f64], gradient: &mut [f64]) -> f64 {
-    gradient.iter_mut().for_each(|g| *g = 0.0);
-    let mut cost = 0.0;
-    for i in 0..x.len() - 1 {
-        let a = x[i + 1] - x[i] * x[i];
-        let b = 1.0 - x[i];
-        cost += 100.0 * a * a + b * b;
-        gradient[i] += -400.0 * x[i] * a - 2.0 * b;
-        gradient[i + 1] += 200.0 * a;
-    }
-    cost
-}
 
 fn start() -> Vec<f64> {
     (0..DIMENSION).map(|i| if i % 2 == 0 { -1.2 } else { 1.0 }).collect()
@@ -139,30 +129,30 @@ fn argmin_reset() {
     ARGMIN_GRADIENTS.store(0, Ordering::Relaxed);
 }
 
+/// One argmin L-BFGS solve from `x0` (memory `HISTORY`, gradient tolerance `tolerance_grad`,
+/// cost-change test off) with the line search given, and what it did.
+fn argmin_run<O, L>(
+    problem: O,
+    line_search: L,
+    tolerance_grad: f64,
+    x0: Vec<f64>,
+) -> Result<(Vec<f64>, usize, String), Error>
+where
+    LBFGS<L, Vec<f64>, Vec<f64>, f64>: Solver<O, IterState<Vec<f64>, Vec<f64>, (), (), (), f64>>,
+{
+    argmin_reset();
+    let solver = LBFGS::new(line_search, HISTORY).with_tolerance_grad(tolerance_grad)?.with_tolerance_cost(0.0)?;
+    let result =
+        Executor::new(problem, solver).configure(|state| state.param(x0).max_iters(MAX_ITERATIONS as u64)).run()?;
+    Ok(argmin_outcome(result.state()))
+}
+
 fn argmin_more_thuente() -> Solve {
-    Box::new(|| {
-        argmin_reset();
-        let solver = LBFGS::new(MoreThuenteLineSearch::new(), HISTORY)
-            .with_tolerance_grad(GRADIENT_TOLERANCE)?
-            .with_tolerance_cost(0.0)?;
-        let result = Executor::new(ArgminRosenbrock, solver)
-            .configure(|state| state.param(start()).max_iters(MAX_ITERATIONS as u64))
-            .run()?;
-        Ok(argmin_outcome(result.state()))
-    })
+    Box::new(|| argmin_run(ArgminRosenbrock, MoreThuenteLineSearch::new(), GRADIENT_TOLERANCE, start()))
 }
 
 fn argmin_hager_zhang() -> Solve {
-    Box::new(|| {
-        argmin_reset();
-        let solver = LBFGS::new(HagerZhangLineSearch::new(), HISTORY)
-            .with_tolerance_grad(GRADIENT_TOLERANCE)?
-            .with_tolerance_cost(0.0)?;
-        let result = Executor::new(ArgminRosenbrock, solver)
-            .configure(|state| state.param(start()).max_iters(MAX_ITERATIONS as u64))
-            .run()?;
-        Ok(argmin_outcome(result.state()))
-    })
+    Box::new(|| argmin_run(ArgminRosenbrock, HagerZhangLineSearch::new(), GRADIENT_TOLERANCE, start()))
 }
 
 /// A case's cost and max |gradient| at a point (the table's last columns).
@@ -289,29 +279,15 @@ fn fit_frame(repetitions: usize) -> Vec<Value> {
     let more_thuente: Solve = {
         let case = case.clone();
         Box::new(move || {
-            argmin_reset();
-            let solver = LBFGS::new(MoreThuenteLineSearch::new(), HISTORY)
-                .with_tolerance_grad(FIT_GRADIENT_TOLERANCE)?
-                .with_tolerance_cost(0.0)?;
             let problem = ArgminEnergy { energy: RefCell::new(case.energy()) };
-            let result = Executor::new(problem, solver)
-                .configure(|state| state.param(case.x0.clone()).max_iters(MAX_ITERATIONS as u64))
-                .run()?;
-            Ok(argmin_outcome(result.state()))
+            argmin_run(problem, MoreThuenteLineSearch::new(), FIT_GRADIENT_TOLERANCE, case.x0.clone())
         })
     };
     let hager_zhang: Solve = {
         let case = case.clone();
         Box::new(move || {
-            argmin_reset();
-            let solver = LBFGS::new(HagerZhangLineSearch::new(), HISTORY)
-                .with_tolerance_grad(FIT_GRADIENT_TOLERANCE)?
-                .with_tolerance_cost(0.0)?;
             let problem = ArgminEnergy { energy: RefCell::new(case.energy()) };
-            let result = Executor::new(problem, solver)
-                .configure(|state| state.param(case.x0.clone()).max_iters(MAX_ITERATIONS as u64))
-                .run()?;
-            Ok(argmin_outcome(result.state()))
+            argmin_run(problem, HagerZhangLineSearch::new(), FIT_GRADIENT_TOLERANCE, case.x0.clone())
         })
     };
     let check: Check = {

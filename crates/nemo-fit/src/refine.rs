@@ -9,9 +9,9 @@
 
 use std::time::Instant;
 
-use glam::{DVec3, Quat, Vec3};
-use nemo_core::headset::{EYES_FROM_HEAD_JOINT_M, HmdFrame};
-use nemo_core::model::{BodyPose, HmdNemo, Session, SessionBatch};
+use glam::DVec3;
+use nemo_core::headset::{EYES_FROM_HEAD_JOINT_M, HmdFrame, Pose6, checked_pose};
+use nemo_core::model::{BodyPose, HmdNemo, Session, SessionBatch, is_finite, rest_pose};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 
 use crate::energy::kinematics::{PARAMETER_COUNT, PosedBody, Prediction};
@@ -132,12 +132,7 @@ impl Refiner {
             tracked: [true; 2],
             since_reentry: [None; 2],
             arms_m: [None; 2],
-            pose: nemo_core::model::BodyPose {
-                local_rotations: [Quat::IDENTITY; JOINT_COUNT],
-                root_m: Vec3::ZERO,
-                joints_m: [Vec3::ZERO; JOINT_COUNT],
-                hand_forecasts: [nemo_core::headset::Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; 2],
-            },
+            pose: rest_pose(&Skeleton::neutral()),
             report: None,
         }
     }
@@ -161,11 +156,10 @@ impl Refiner {
         self.report = None;
     }
 
-    /// Per arm, the anchor of a hand that came back into view within `reentry_frames`: the
-    /// refined arm's last positions moved on by its last velocity, with a weight falling
-    /// linearly from `reentry_weight` to zero.
-    fn arm_anchors(&mut self, frame: &HmdFrame) -> [Option<([DVec3; 3], f64)>; 2] {
-        let now = [frame.left_hand.is_some(), frame.right_hand.is_some()];
+    /// Per arm (`now`: whether each hand is tracked this frame), the anchor of a hand that came
+    /// back into view within `reentry_frames`: the refined arm's last positions moved on by its
+    /// last velocity, with a weight falling linearly from `reentry_weight` to zero.
+    fn arm_anchors(&mut self, now: [bool; 2]) -> [Option<([DVec3; 3], f64)>; 2] {
         let mut anchors = [None; 2];
         for hand in 0..2 {
             self.since_reentry[hand] = match (now[hand], self.tracked[hand], self.since_reentry[hand]) {
@@ -220,33 +214,23 @@ impl Refiner {
     /// user height / 1.745 m scales the headset's eye offset) onto the frame's observations.
     pub fn refine(&mut self, network: &BodyPose, frame: &HmdFrame, skeleton: &Skeleton, user_scale: f32) -> &BodyPose {
         self.hand_dropout_seen |= frame.left_hand.is_none() || frame.right_hand.is_none();
-        // What cannot be trusted is not fitted: a non-finite hand counts as untracked, a
-        // non-finite head (or body) leaves the network's body as it is.
-        let usable = |p: &nemo_core::headset::Pose6| p.position_m.is_finite() && p.rotation.is_finite();
-        let frame = &HmdFrame {
-            head: frame.head,
-            left_hand: frame.left_hand.filter(usable),
-            right_hand: frame.right_hand.filter(usable),
-        };
-        let arm_anchors = self.arm_anchors(frame);
-        let network_finite =
-            network.joints_m.iter().all(|j| j.is_finite()) && network.local_rotations.iter().all(|q| q.is_finite());
-        if !usable(&frame.head) || !network_finite {
-            self.pose = *network;
-            self.report = None;
-            return &self.pose;
-        }
-        let Some(hand_loss) = self.hand_loss() else {
+        // What the session could not use is not fitted either (`headset::checked_pose`, the
+        // session's own rule): an unusable hand counts as untracked, an unusable head or a
+        // non-finite body leaves the network's body as it is.
+        let usable = |pose: Option<Pose6>| pose.and_then(|p| checked_pose(&p).ok());
+        let hands = [usable(frame.left_hand), usable(frame.right_hand)];
+        let arm_anchors = self.arm_anchors(hands.map(|h| h.is_some()));
+        let (Some(head), true, Some(hand_loss)) = (usable(Some(frame.head)), is_finite(network), self.hand_loss())
+        else {
             self.pose = *network;
             self.report = None;
             return &self.pose;
         };
         let started = Instant::now();
         let eyes_from_head_m = (EYES_FROM_HEAD_JOINT_M * user_scale).as_dvec3();
-        let head = frame.head.rotation.as_dquat();
         let targets = Targets {
-            head_m: frame.head.position_m.as_dvec3() - head * eyes_from_head_m,
-            hands: [frame.left_hand, frame.right_hand].map(|h| h.map(|p| (p.position_m.as_dvec3(), hand_loss))),
+            head_m: head.position_m.as_dvec3() - head.rotation.as_dquat() * eyes_from_head_m,
+            hands: hands.map(|h| h.map(|p| (p.position_m.as_dvec3(), hand_loss))),
             arm_anchors,
         };
         let prediction = Prediction::new(&network.local_rotations, network.root_m, skeleton);

@@ -218,7 +218,7 @@ pub fn is_finite(pose: &BodyPose) -> bool {
 }
 
 /// The body standing at rest on `skeleton` (what a stream shows before its first frame).
-pub(crate) fn rest_pose(skeleton: &Skeleton) -> BodyPose {
+pub fn rest_pose(skeleton: &Skeleton) -> BodyPose {
     let rest = crate::motion::Pose::rest(skeleton);
     BodyPose {
         local_rotations: rest.local_rotations,

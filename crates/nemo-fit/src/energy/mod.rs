@@ -19,7 +19,7 @@ use glam::DVec3;
 use crate::Objective;
 use crate::robust::ScaledBarron;
 use kinematics::{FIT_JOINTS, PARAMETER_COUNT, PosedBody, Prediction, ROOT_PARAMETER, increment_gradient, is_ancestor};
-use nemo_core::skeleton::joint;
+use nemo_core::skeleton::{joint, parts};
 
 /// How a tracked hand's residual is penalised.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,8 +70,6 @@ pub struct Targets {
 
 /// Shoulder, elbow and wrist of each arm (left, right): what an arm anchor holds.
 pub const ARM_JOINTS: [[usize; 3]; 2] = nemo_core::metrics::ARM_JOINTS;
-
-const WRISTS: [usize; 2] = [joint::LEFT_WRIST, joint::RIGHT_WRIST];
 
 /// One frame's energy as an [`Objective`] over [`PARAMETER_COUNT`] parameters.
 #[derive(Debug, Clone)]
@@ -147,7 +145,7 @@ impl Objective<f64> for FittingEnergy<'_> {
         let w = self.weights;
         let (mut cost, g) = self.residual(joint::HEAD, self.targets.head_m, HandLoss::L2, w.head);
         self.backpropagate(joint::HEAD, g, gradient);
-        for (hand, &wrist) in self.targets.hands.iter().zip(&WRISTS) {
+        for (hand, &wrist) in self.targets.hands.iter().zip(&parts::HANDS) {
             if let Some((target_m, loss)) = *hand {
                 let (c, g) = self.residual(wrist, target_m, loss, w.hand_l2);
                 cost += c;
