@@ -36,6 +36,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from nemo_torch.fit_energy import frame_from_json
+
 DIMENSION = 100
 HISTORY = 10
 GRADIENT_TOLERANCE = 1e-5
@@ -98,21 +100,7 @@ def fit_problem():
     """The fixture frame as `fit_energy.energy` takes it (tensors, float64), and its x0."""
     with open(FIXTURES) as f:
         problem = next(p for p in json.load(f)["problems"] if p["name"] == FIT_PROBLEM)
-    f = problem["frame"]
-
-    def t(a):
-        return torch.tensor(a, dtype=torch.float64)
-
-    frame = {
-        "local_wxyz": t(f["local_wxyz"]), "root_m": t(f["root_m"]), "offsets_m": t(f["offsets_m"]),
-        "weights": f["weights"], "head_m": t(f["head_m"]),
-        "hands": [None if h is None else {**h, "target_m": t(h["target_m"])} for h in f["hands"]],
-        "previous": None if f["previous"] is None else t(f["previous"]),
-        "arm_anchors": [
-            None if a is None else {"positions_m": [t(p) for p in a["positions_m"]], "weight": a["weight"]}
-            for a in f["arm_anchors"]
-        ],
-    }
+    frame = frame_from_json(problem["frame"])
     return frame, problem["x0"]
 
 

@@ -84,6 +84,7 @@ class WindowSampler:
 
 
 def window_targets(t: dict, idx: torch.Tensor, features: torch.Tensor, observed: torch.Tensor, n_ht: int) -> dict:
+    mc = t["features_mc"][idx]
     local = t["local_rot6d"][idx].clone()
     local[..., 0, :] = t["target_root_rot6d"][idx]
     return {
@@ -95,8 +96,8 @@ def window_targets(t: dict, idx: torch.Tensor, features: torch.Tensor, observed:
         "joints_world_m": t["joints_world_m"][idx],
         "heading_yaw": t["heading_yaw_rad"][idx],
         "heading_origin_m": t["heading_origin_m"][idx],
-        "hands_next": t["features_mc"][idx][:, :, 1:3, 0:9],  # hands' rot6d + position, MC
-        "mc_features": t["features_mc"][idx],  # what hand drop-outs show a hand with (augment.py)
+        "hands_next": mc[:, :, 1:3, 0:9],  # hands' rot6d + position, MC
+        "mc_features": mc,  # what hand drop-outs show a hand with (augment.py)
     }
 
 

@@ -134,6 +134,24 @@ def frame_to_json(frame: dict) -> dict:
     }
 
 
+def frame_from_json(f: dict) -> dict:
+    """The inverse of `frame_to_json`: a fixture frame as `energy` takes it (float64 tensors)."""
+
+    def t(a):
+        return torch.tensor(a, dtype=torch.float64)
+
+    return {
+        "local_wxyz": t(f["local_wxyz"]), "root_m": t(f["root_m"]), "offsets_m": t(f["offsets_m"]),
+        "weights": f["weights"], "head_m": t(f["head_m"]),
+        "hands": [None if h is None else {**h, "target_m": t(h["target_m"])} for h in f["hands"]],
+        "previous": None if f["previous"] is None else t(f["previous"]),
+        "arm_anchors": [
+            None if a is None else {"positions_m": [t(p) for p in a["positions_m"]], "weight": a["weight"]}
+            for a in f["arm_anchors"]
+        ],
+    }
+
+
 def rest_offsets_m() -> list:
     """NeMo-22's offsets, read from their one definition (crates/nemo-core/src/skeleton.rs)."""
     import re
