@@ -23,3 +23,20 @@ pub(crate) fn read_bounded(path: &Path, max_bytes: u64) -> Result<Vec<u8>, Strin
     }
     Ok(bytes)
 }
+
+/// Why a bounded text file could not be read: the line the problem is on (0: the whole file)
+/// and what it is.
+pub(crate) struct TextError {
+    pub(crate) line: usize,
+    pub(crate) message: String,
+}
+
+/// [`read_bounded`], then UTF-8: an invalid byte is reported on its line, with its offset.
+pub(crate) fn read_bounded_text(path: &Path, max_bytes: u64) -> Result<String, TextError> {
+    let bytes = read_bounded(path, max_bytes).map_err(|message| TextError { line: 0, message })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count() + 1;
+        TextError { line, message: format!("not UTF-8 text (invalid byte at offset {at})") }
+    })
+}

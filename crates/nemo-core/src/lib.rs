@@ -19,4 +19,4 @@ pub mod skeleton;
 pub mod tensor;
 pub mod visibility;
 
-pub(crate) use bounded::read_bounded;
+pub(crate) use bounded::{read_bounded, read_bounded_text};

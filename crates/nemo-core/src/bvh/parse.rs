@@ -38,16 +38,10 @@ pub const MAX_BVH_DURATION_S: f64 = 86_400.0;
 
 /// Read and parse a BVH file.
 pub fn read_bvh(path: &Path) -> Result<Bvh, BvhError> {
-    let whole = |message: String| BvhError { path: path.display().to_string(), line: 0, message };
-    let bytes = crate::read_bounded(path, MAX_BVH_BYTES).map_err(whole)?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count() + 1;
-        BvhError {
-            path: path.display().to_string(),
-            line,
-            message: format!("not UTF-8 text (invalid byte at offset {at})"),
-        }
+    let text = crate::read_bounded_text(path, MAX_BVH_BYTES).map_err(|e| BvhError {
+        path: path.display().to_string(),
+        line: e.line,
+        message: e.message,
     })?;
     parse_bvh(&text, &path.display().to_string())
 }

@@ -41,17 +41,11 @@ pub struct LogError {
 
 /// Read a `.nemolog` file as recorded (no resampling).
 pub fn read_log(path: &Path) -> Result<TrackingLog, LogError> {
-    let whole = |message: String| LogError { path: path.display().to_string(), line: 0, field: None, message };
-    let bytes = crate::read_bounded(path, MAX_LOG_BYTES).map_err(whole)?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count() + 1;
-        LogError {
-            path: path.display().to_string(),
-            line,
-            field: None,
-            message: format!("not UTF-8 text (invalid byte at offset {at})"),
-        }
+    let text = crate::read_bounded_text(path, MAX_LOG_BYTES).map_err(|e| LogError {
+        path: path.display().to_string(),
+        line: e.line,
+        field: None,
+        message: e.message,
     })?;
     parse_log(&text, &path.display().to_string())
 }
