@@ -49,6 +49,9 @@ def main():
         put("udp_stream", demo.stem + "_burst.txt", b"\n".join(lines[1:5] + lines[10:6:-1] + [lines[11][:90]]))
     for f in sorted((BAD / "line").iterdir()):
         put("nemolog_line", f.name, f.read_bytes().split(b"\n")[1])
+    # Avatars: the broken glTF corpus and the good humanoid it is made from.
+    for f in sorted((BAD / "gltf").iterdir()) + [BAD / "good" / "humanoid.glb"]:
+        put("gltf_avatar", f.name, f.read_bytes())
     # The session: records of 24 f32 (t, head p+q, left p+q, right p+q, two tracked flags).
     for name, frames in [("standing", 30), ("short", 3)]:
         data = b""

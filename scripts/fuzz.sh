@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Coverage-guided fuzzing (FUZZING.md): bash scripts/fuzz.sh TARGET SECONDS, TARGET one of
-# checkpoint pickle safetensors bvh nemolog_line nemolog udp_stream session, or all (each for SECONDS).
+# checkpoint pickle safetensors bvh nemolog_line nemolog udp_stream session gltf_avatar, or all (each for SECONDS).
 # Installs what it needs (a nightly toolchain, cargo-fuzz), seeds fuzz/corpus/TARGET from
 # generated files, runs one libFuzzer process at nice 19 and appends its final statistics to
 # fuzz/logs/TARGET.log. A crash or hang leaves its input in fuzz/artifacts/TARGET/.
@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 target=${1:?usage: scripts/fuzz.sh TARGET SECONDS}
 seconds=${2:?usage: scripts/fuzz.sh TARGET SECONDS}
-all=(checkpoint pickle safetensors bvh nemolog_line nemolog udp_stream session)
+all=(checkpoint pickle safetensors bvh nemolog_line nemolog udp_stream session gltf_avatar)
 if [[ $target == all ]]; then
   for t in "${all[@]}"; do bash "$0" "$t" "$seconds"; done
   exit 0

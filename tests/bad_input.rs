@@ -45,6 +45,10 @@ fn every_bad_file_is_a_clear_error_and_none_panics() {
     for (name, wants) in &expected {
         let path = corpus().join(name);
         let kind = name.split('/').next().unwrap_or_default();
+        if kind == "gltf" {
+            // Avatars are the viewer's input: crates/nemo-viewer/tests/bad_gltf.rs.
+            continue;
+        }
         match catch_unwind(AssertUnwindSafe(|| read(&path, kind))) {
             Err(_) => failures.push(format!("{name}: PANICKED")),
             Ok(Ok(what)) => failures.push(format!("{name}: accepted ({what})")),
@@ -62,7 +66,7 @@ fn every_bad_file_is_a_clear_error_and_none_panics() {
 #[test]
 fn the_corpus_on_disk_is_what_the_manifest_lists() {
     let expected = expected();
-    for kind in ["log", "line", "bvh", "checkpoint"] {
+    for kind in ["log", "line", "bvh", "checkpoint", "gltf"] {
         for entry in std::fs::read_dir(corpus().join(kind)).unwrap_or_else(|e| panic!("{kind}: {e}")) {
             let name = format!("{kind}/{}", entry.unwrap_or_else(|e| panic!("{e}")).file_name().to_string_lossy());
             assert!(expected.contains_key(&name), "{name} is not in expected.json: regenerate the corpus");

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the bad-input corpus (tests/bad-input/{log,line,bvh,checkpoint}/) and the good
+"""Writes the bad-input corpus (tests/bad-input/{log,line,bvh,checkpoint,gltf}/) and the good
 dialect samples (tests/bad-input/good/), plus expected.json: for each bad file, the
 substrings its error must contain (file name, line or byte or tensor, field). Standard
 library only; nothing from ../shared. Regenerate with
@@ -13,6 +13,8 @@ import struct
 import zipfile
 import io
 from pathlib import Path
+
+from gltf_corpus import gltfs
 
 ROOT = Path(__file__).resolve().parent
 EXPECTED = {}
@@ -215,13 +217,15 @@ def state_dict(entries):
 
 def torch_zip(pickle, storages=None, byteorder=b"little", name="archive"):
     buf = io.BytesIO()
+    # A fixed timestamp keeps regenerated files byte-identical.
+    entry = lambda path: zipfile.ZipInfo(path, date_time=(2026, 1, 1, 0, 0, 0))
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as z:
-        z.writestr(f"{name}/data.pkl", pickle)
+        z.writestr(entry(f"{name}/data.pkl"), pickle)
         if byteorder is not None:
-            z.writestr(f"{name}/byteorder", byteorder)
+            z.writestr(entry(f"{name}/byteorder"), byteorder)
         for key, data in (storages or {}).items():
-            z.writestr(f"{name}/data/{key}", data)
-        z.writestr(f"{name}/version", "3\n")
+            z.writestr(entry(f"{name}/data/{key}"), data)
+        z.writestr(entry(f"{name}/version"), "3\n")
     return buf.getvalue()
 
 
@@ -336,6 +340,7 @@ def main():
     lines()
     bvhs()
     checkpoints()
+    gltfs(write)
     good()
     (ROOT / "expected.json").write_text(json.dumps(dict(sorted(EXPECTED.items())), indent=1) + "\n")
     counts = {}

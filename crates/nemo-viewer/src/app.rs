@@ -26,7 +26,8 @@ use crate::view::{HandTarget, Toggles, build_frame, hand_targets};
 #[derive(Debug, Clone)]
 pub struct Launch {
     pub weights: PathBuf,
-    pub avatar: PathBuf,
+    /// A glTF avatar; `None`: the generated mannequin.
+    pub avatar: Option<PathBuf>,
     pub log: Option<PathBuf>,
     pub listen: Option<SocketAddr>,
     pub scenario: Option<Scenario>,
@@ -40,6 +41,24 @@ pub struct LiveState {
     pub scenario: Scenario,
     pub current: Option<Current>,
     pub frames: u64,
+}
+
+/// What the open-file dialog is choosing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Choosing {
+    Log,
+    Avatar,
+}
+
+impl Choosing {
+    /// Which files the dialog lists (folders always).
+    fn accepts(self, path: &Path) -> bool {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        match self {
+            Self::Log => ext.as_deref() == Some("nemolog"),
+            Self::Avatar => matches!(ext.as_deref(), Some("glb" | "gltf" | "vrm")),
+        }
+    }
 }
 
 /// The whole viewer, independent of eframe.
@@ -65,6 +84,10 @@ pub struct ViewerState {
     skin: SkinPose,
     /// Whether a wgpu renderer is installed (false under egui_kittest without wgpu).
     pub render_enabled: bool,
+    /// The open-file dialog while it is shown.
+    pub file_dialog: Option<(Choosing, egui_file::FileDialog)>,
+    /// A new avatar whose GPU meshes the window must rebuild before the next frame.
+    pub avatar_changed: bool,
 }
 
 impl ViewerState {
@@ -88,7 +111,87 @@ impl ViewerState {
             frame: FrameData::default(),
             skin: SkinPose::default(),
             render_enabled: false,
+            file_dialog: None,
+            avatar_changed: false,
         })
+    }
+
+    /// Replace the avatar (errors go to the status line as well as to the caller): the bone map
+    /// and calibration are redone for the current body; the window rebuilds the GPU meshes.
+    pub fn open_avatar(&mut self, path: &Path) -> Result<()> {
+        let skeleton = self.retargeter_skeleton();
+        let result =
+            Avatar::load(path).map_err(anyhow::Error::from).and_then(|a| Ok((Retargeter::new(&a, &skeleton)?, a)));
+        match result {
+            Ok((retargeter, avatar)) => {
+                self.status = format!(
+                    "avatar {}: {} bones ({}), {} triangles",
+                    path.display(),
+                    avatar.skeleton.joints.len(),
+                    retargeter.map.preset.name(),
+                    avatar.indices.len() / 3
+                );
+                self.avatar = avatar;
+                self.retargeter = retargeter;
+                self.avatar_changed = true;
+                Ok(())
+            }
+            Err(e) => {
+                self.status = format!("{e:#}");
+                Err(e)
+            }
+        }
+    }
+
+    /// A dropped or chosen file: an avatar by its extension, else a log.
+    pub fn open_file(&mut self, path: &Path) -> Result<()> {
+        if Choosing::Avatar.accepts(path) { self.open_avatar(path) } else { self.open_log(path) }
+    }
+
+    /// Show the open-file dialog for logs or avatars, starting in the folder of the last one.
+    pub fn browse(&mut self, choosing: Choosing) {
+        let start = match choosing {
+            Choosing::Log => PathBuf::from(self.open_path.trim()),
+            Choosing::Avatar => self.avatar.path.clone(),
+        };
+        let folder = start.parent().filter(|p| p.is_dir()).map(Path::to_path_buf);
+        let mut dialog = egui_file::FileDialog::open_file()
+            .title(match choosing {
+                Choosing::Log => "Open a tracking log (.nemolog)",
+                Choosing::Avatar => "Open a humanoid avatar (.glb, .gltf, .vrm)",
+            })
+            .show_files_filter(Box::new(move |p: &Path| choosing.accepts(p)))
+            .show_rename(false)
+            .show_new_folder(false);
+        if let Some(f) = folder {
+            dialog = dialog.initial_path(f);
+        }
+        dialog.open();
+        self.file_dialog = Some((choosing, dialog));
+    }
+
+    fn file_dialog_ui(&mut self, ctx: &egui::Context) {
+        let Some((choosing, dialog)) = &mut self.file_dialog else { return };
+        let choosing = *choosing;
+        let chosen = if dialog.show(ctx).selected() { dialog.path().map(Path::to_path_buf) } else { None };
+        let closed = !dialog.visible();
+        if let Some(path) = chosen {
+            self.file_dialog = None;
+            let _ = match choosing {
+                Choosing::Log => self.open_log(&path),
+                Choosing::Avatar => self.open_avatar(&path),
+            };
+        } else if closed {
+            self.file_dialog = None;
+        }
+    }
+
+    fn retargeter_skeleton(&self) -> nemo_core::skeleton::Skeleton {
+        match (&self.live, &self.player) {
+            (Some(live), _) => live.engine.skeleton(),
+            (None, Some(p)) => p.skeleton(),
+            _ => nemo_core::skeleton::Skeleton::neutral(),
+        }
     }
 
     /// Open a log (errors go to the status line as well as to the caller).
@@ -180,11 +283,10 @@ impl ViewerState {
     }
 
     fn sync_retargeter(&mut self) {
-        let skeleton = match (&self.live, &self.player) {
-            (Some(live), _) => live.engine.skeleton(),
-            (None, Some(p)) => p.skeleton(),
-            _ => return,
-        };
+        if self.live.is_none() && self.player.is_none() {
+            return;
+        }
+        let skeleton = self.retargeter_skeleton();
         if (skeleton.height_m() - self.retargeter.calibrated_height_m).abs() > 1e-4 {
             match Retargeter::new(&self.avatar, &skeleton) {
                 Ok(r) => self.retargeter = r,
@@ -264,8 +366,9 @@ impl ViewerState {
             i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty()).collect()
         });
         if let Some(path) = dropped.first() {
-            let _ = self.open_log(path);
+            let _ = self.open_file(path);
         }
+        self.file_dialog_ui(ui.ctx());
         egui::Panel::top("transport").show(ui, |ui| self.transport_ui(ui));
         egui::Panel::left("settings").default_size(230.0).show(ui, |ui| self.settings_ui(ui));
         egui::Panel::bottom("plots").default_size(190.0).resizable(true).show(ui, |ui| self.plots_ui(ui));
@@ -315,7 +418,10 @@ impl ViewerState {
                 let _ = self.open_log(&path);
             }
         });
-        ui.label("or drop a .nemolog on the window");
+        if ui.button("Browse…").on_hover_text("choose a .nemolog").clicked() {
+            self.browse(Choosing::Log);
+        }
+        ui.label("or drop a .nemolog (or an avatar .glb) on the window");
         if let Some(live) = &mut self.live {
             ui.separator();
             ui.heading("Live (UDP)");
@@ -389,6 +495,9 @@ impl ViewerState {
             self.retargeter.map.preset.name(),
             self.avatar.skeleton.joints.len()
         ));
+        if ui.button("Avatar…").on_hover_text("load a humanoid .glb / .gltf / .vrm").clicked() {
+            self.browse(Choosing::Avatar);
+        }
         ui.label(
             egui::RichText::new("drag: orbit, right-drag: pan, wheel: zoom\nkeys: Space, Left/Right, Home, End, +/-")
                 .small(),
@@ -508,8 +617,18 @@ struct ViewerApp {
 }
 
 impl eframe::App for ViewerApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         self.state.ui(ui);
+        if std::mem::take(&mut self.state.avatar_changed)
+            && let Some(rs) = frame.wgpu_render_state()
+        {
+            match SceneRenderer::new(&rs.device, rs.target_format, &self.state.avatar) {
+                Ok(renderer) => {
+                    rs.renderer.write().callback_resources.insert(renderer);
+                }
+                Err(e) => self.state.status = format!("{e:#}"),
+            }
+        }
     }
 }
 
@@ -521,7 +640,7 @@ pub fn run_window(launch: Launch) -> Result<()> {
         );
     }
     let model = load_model(&launch.weights)?;
-    let avatar = Avatar::load(&launch.avatar)?;
+    let avatar = Avatar::load_or_mannequin(launch.avatar.as_deref())?;
     let mut state = ViewerState::new(model, avatar)?;
     if let Some(log) = &launch.log {
         state.open_log(log)?;
@@ -540,6 +659,20 @@ pub fn run_window(launch: Launch) -> Result<()> {
         // The scene's depth buffer: egui-wgpu attaches it to the pass the callback draws in.
         depth_buffer: 32,
         renderer: eframe::Renderer::Wgpu,
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(egui_wgpu::WgpuSetupCreateNew {
+                native_adapter_selector: Some(std::sync::Arc::new(|adapters, surface| {
+                    crate::render::adapter::choose(adapters, surface).cloned().ok_or_else(|| {
+                        format!(
+                            "no adapter can draw to this window (found: {})",
+                            crate::render::adapter::describe(adapters)
+                        )
+                    })
+                })),
+                ..egui_wgpu::WgpuSetupCreateNew::without_display_handle()
+            }),
+            ..Default::default()
+        },
         ..Default::default()
     };
     eframe::run_native(

@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3, Vec4};
 
+/// The name the generated mannequin goes by (it has no file).
+pub const MANNEQUIN_NAME: &str = "nemo-mannequin.glb";
+
 /// A glTF file that cannot be used as an avatar.
 #[derive(Debug, thiserror::Error)]
 pub enum AvatarError {
@@ -15,6 +18,8 @@ pub enum AvatarError {
     Read { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a valid glTF 2.0 file: {message}")]
     Gltf { path: PathBuf, message: String },
+    #[error("{path}: buffer {buffer}: cannot read {}: {source}", file.display())]
+    Buffer { path: PathBuf, buffer: usize, file: PathBuf, source: std::io::Error },
     #[error("{path}: {message}")]
     Content { path: PathBuf, message: String },
 }
@@ -76,12 +81,34 @@ impl Avatar {
         Self::from_bytes(&bytes, path)
     }
 
+    /// The generated default avatar ([`crate::mannequin`]) on NeMo-22's neutral body.
+    pub fn mannequin() -> Result<Self, AvatarError> {
+        let skeleton = nemo_core::skeleton::Skeleton::neutral();
+        Self::from_bytes(&crate::mannequin::mannequin_glb(&skeleton), Path::new(MANNEQUIN_NAME))
+    }
+
+    /// The avatar at `path`, or the generated mannequin when there is none.
+    pub fn load_or_mannequin(path: Option<&Path>) -> Result<Self, AvatarError> {
+        match path {
+            Some(p) => Self::load(p),
+            None => Self::mannequin(),
+        }
+    }
+
     /// Parse glTF bytes; `path` names the file in errors and locates external buffers.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, AvatarError> {
         let gltf_err = |message: String| AvatarError::Gltf { path: path.to_path_buf(), message };
         let content = |message: String| AvatarError::Content { path: path.to_path_buf(), message };
-        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| gltf_err(e.to_string()))?;
-        let root_extensions = raw_root_extensions(bytes);
+        let json = raw_json(bytes);
+        if let Some(json) = &json {
+            precheck(json).map_err(gltf_err)?;
+        }
+        // gltf-json 1.4 panics on some invalid files (one is caught above); a parser bug must
+        // still be an error here, not a crash of the viewer.
+        let parsed = std::panic::catch_unwind(|| gltf::Gltf::from_slice(bytes))
+            .map_err(|_| gltf_err("the glTF parser failed on this file".into()))?;
+        let gltf = parsed.map_err(|e| gltf_err(e.to_string()))?;
+        let root_extensions = json.and_then(|v| v.get("extensions").cloned());
         let document = &gltf.document;
 
         let mut buffers: Vec<Vec<u8>> = Vec::new();
@@ -98,7 +125,12 @@ impl Avatar {
                 }
                 gltf::buffer::Source::Uri(uri) => {
                     let file = path.parent().unwrap_or(Path::new(".")).join(uri);
-                    std::fs::read(&file).map_err(|source| AvatarError::Read { path: file, source })?
+                    std::fs::read(&file).map_err(|source| AvatarError::Buffer {
+                        path: path.to_path_buf(),
+                        buffer: buffer.index(),
+                        file: file.clone(),
+                        source,
+                    })?
                 }
             };
             if data.len() < buffer.length() {
@@ -112,11 +144,12 @@ impl Avatar {
             buffers.push(data);
         }
         let get = |b: gltf::Buffer<'_>| buffers.get(b.index()).map(Vec::as_slice);
+        let lengths: Vec<usize> = buffers.iter().map(Vec::len).collect();
 
         let Some(skin) = document.skins().next() else {
             return Err(content("no skin: an avatar needs a skinned mesh with a humanoid skeleton".into()));
         };
-        let skeleton = skeleton_of(document, &skin, &get).map_err(content)?;
+        let skeleton = skeleton_of(document, &skin, &get, &lengths).map_err(content)?;
 
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
@@ -130,7 +163,7 @@ impl Avatar {
                 if primitive.mode() != gltf::mesh::Mode::Triangles {
                     continue;
                 }
-                append_primitive(&primitive, &get, &skeleton, &skin, &mut vertices, &mut indices)
+                append_primitive(&primitive, &get, &lengths, &skeleton, &skin, &mut vertices, &mut indices)
                     .map_err(|m| content(format!("{where_}: {m}")))?;
             }
         }
@@ -155,28 +188,103 @@ impl Avatar {
     }
 }
 
-/// The root `extensions` object, read from the JSON directly (the `gltf` crate is built
-/// without its extension features to keep the build small).
-fn raw_root_extensions(bytes: &[u8]) -> Option<serde_json::Value> {
+/// The file's JSON, parsed directly: for the root `extensions` (the `gltf` crate is built
+/// without its extension features to keep the build small) and the pre-check.
+fn raw_json(bytes: &[u8]) -> Option<serde_json::Value> {
     let json: &[u8] = if bytes.starts_with(b"glTF") {
         let length = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
-        bytes.get(20..20 + length)?
+        bytes.get(20..20usize.checked_add(length)?)?
     } else {
         bytes
     };
-    let value: serde_json::Value = serde_json::from_slice(json).ok()?;
-    value.get("extensions").cloned()
+    serde_json::from_slice(json).ok()
+}
+
+/// What gltf-json 1.4's validation indexes without checking: a primitive's `POSITION`
+/// accessor (`root.accessors[i]` panics when `i` is out of range).
+fn precheck(json: &serde_json::Value) -> Result<(), String> {
+    let accessors = json.get("accessors").and_then(|a| a.as_array()).map_or(0, Vec::len);
+    let meshes = json.get("meshes").and_then(|m| m.as_array()).map(Vec::as_slice).unwrap_or_default();
+    for (m, mesh) in meshes.iter().enumerate() {
+        let primitives = mesh.get("primitives").and_then(|p| p.as_array()).map(Vec::as_slice).unwrap_or_default();
+        for (p, primitive) in primitives.iter().enumerate() {
+            let Some(position) = primitive.get("attributes").and_then(|a| a.get("POSITION")) else { continue };
+            if position.as_u64().is_none_or(|i| i >= accessors as u64) {
+                return Err(format!(
+                    "meshes[{m}].primitives[{p}].attributes.POSITION: accessor {position} does not exist ({accessors} accessors)"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// An accessor's bytes must lie inside its buffer view, and the view inside its buffer: the
+/// `gltf` reader returns nothing for one that does not, which would read as a missing
+/// attribute. Sparse accessors are refused (skinned avatars do not use them).
+fn check_accessor(accessor: &gltf::Accessor<'_>, buffer_lengths: &[usize]) -> Result<(), String> {
+    let a = accessor.index();
+    if accessor.sparse().is_some() {
+        return Err(format!("accessor {a} is sparse, which avatars' skinned attributes do not support"));
+    }
+    let Some(view) = accessor.view() else { return Ok(()) };
+    let element = accessor.size();
+    let stride = view.stride().unwrap_or(element);
+    let needed = match accessor.count() {
+        0 => Some(0),
+        n => (n - 1)
+            .checked_mul(stride)
+            .and_then(|b| b.checked_add(element))
+            .and_then(|b| b.checked_add(accessor.offset())),
+    };
+    if needed.is_none_or(|n| n > view.length()) {
+        return Err(format!(
+            "accessor {a}: {} elements of {element} bytes (stride {stride}) from byte {} do not fit buffer view {} ({} bytes)",
+            accessor.count(),
+            accessor.offset(),
+            view.index(),
+            view.length()
+        ));
+    }
+    let buffer = view.buffer().index();
+    let buffer_length = buffer_lengths.get(buffer).copied().unwrap_or(0);
+    if view.offset().checked_add(view.length()).is_none_or(|end| end > buffer_length) {
+        return Err(format!(
+            "buffer view {}: bytes {}..{} lie past the end of buffer {buffer} ({buffer_length} bytes)",
+            view.index(),
+            view.offset(),
+            view.offset().saturating_add(view.length())
+        ));
+    }
+    Ok(())
 }
 
 fn skeleton_of<'a>(
     document: &gltf::Document,
     skin: &gltf::Skin<'_>,
     get: &(impl Fn(gltf::Buffer<'_>) -> Option<&'a [u8]> + Clone),
+    buffer_lengths: &[usize],
 ) -> Result<AvatarSkeleton, String> {
-    let mut parent_node = vec![None; document.nodes().len()];
+    if let Some(ibm) = skin.inverse_bind_matrices() {
+        check_accessor(&ibm, buffer_lengths).map_err(|m| format!("skin {}: {m}", skin.index()))?;
+    }
+    let node_count = document.nodes().len();
+    let mut parent_node = vec![None; node_count];
     for node in document.nodes() {
         for child in node.children() {
             parent_node[child.index()] = Some(node.index());
+        }
+    }
+    // glTF requires a forest; a file whose children loop back would make every ancestor walk
+    // below endless, so refuse it here (a walk longer than the node count has met a node twice).
+    for start in 0..node_count {
+        let (mut at, mut steps) = (parent_node[start], 0);
+        while let Some(a) = at {
+            steps += 1;
+            if steps > node_count {
+                return Err(format!("the node hierarchy has a cycle through node {start}"));
+            }
+            at = parent_node[a];
         }
     }
     let joint_nodes: Vec<gltf::Node<'_>> = skin.joints().collect();
@@ -228,11 +336,18 @@ fn skeleton_of<'a>(
 fn append_primitive<'a>(
     primitive: &gltf::Primitive<'_>,
     get: &(impl Fn(gltf::Buffer<'_>) -> Option<&'a [u8]> + Clone),
+    buffer_lengths: &[usize],
     skeleton: &AvatarSkeleton,
     skin: &gltf::Skin<'_>,
     vertices: &mut Vec<SkinnedVertex>,
     indices: &mut Vec<u32>,
 ) -> Result<(), String> {
+    for (semantic, accessor) in primitive.attributes() {
+        check_accessor(&accessor, buffer_lengths).map_err(|m| format!("{semantic:?}: {m}"))?;
+    }
+    if let Some(indices) = primitive.indices() {
+        check_accessor(&indices, buffer_lengths).map_err(|m| format!("indices: {m}"))?;
+    }
     let reader = primitive.reader(get.clone());
     let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("no POSITION")?.collect();
     let normals: Vec<[f32; 3]> = match reader.read_normals() {
@@ -252,6 +367,16 @@ fn append_primitive<'a>(
     let joint_count = skin.joints().len().min(skeleton.joints.len());
     let base = vertices.len() as u32;
     for i in 0..positions.len() {
+        let p = Vec3::from_array(positions[i]);
+        if !p.is_finite() || p.abs().max_element() > MAX_COORDINATE_M {
+            return Err(format!(
+                "vertex {i}: POSITION {:?} is not finite or beyond {MAX_COORDINATE_M} m",
+                positions[i]
+            ));
+        }
+        if let Some(k) = weights[i].iter().position(|w| !w.is_finite()) {
+            return Err(format!("vertex {i}: weight {k} is not finite ({:?})", weights[i]));
+        }
         let mut w = Vec4::from_array(weights[i]).max(Vec4::ZERO);
         for (k, &j) in joints[i].iter().enumerate() {
             if usize::from(j) >= joint_count {
@@ -289,6 +414,10 @@ fn append_primitive<'a>(
     }
     Ok(())
 }
+
+/// The largest vertex coordinate an avatar may have: 10 km, far past any body in metres or
+/// centimetres, short of what would overflow the renderer's matrices.
+const MAX_COORDINATE_M: f32 = 1.0e4;
 
 /// A decoded base-colour texture (linear RGB), for per-vertex sampling.
 struct Texture {

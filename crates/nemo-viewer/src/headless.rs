@@ -36,11 +36,12 @@ impl std::fmt::Debug for Headless {
 }
 
 impl Headless {
-    pub fn new(weights: &Path, log: &Path, avatar: &Path) -> Result<Self> {
+    /// `avatar`: a glTF file, or `None` for the generated mannequin.
+    pub fn new(weights: &Path, log: &Path, avatar: Option<&Path>) -> Result<Self> {
         let model = load_model(weights)?;
         let tracking = read_log(log)?;
         let player = Player::new(&tracking, &log.display().to_string(), viewer_engine(model))?;
-        let avatar = Avatar::load(avatar)?;
+        let avatar = Avatar::load_or_mannequin(avatar)?;
         let retargeter = Retargeter::new(&avatar, &player.skeleton())?;
         let gpu = Gpu::new()?;
         let renderer = SceneRenderer::new(&gpu.device, crate::render::offscreen::OFFSCREEN_FORMAT, &avatar)?;

@@ -1,22 +1,27 @@
 //! nemo-viewer: a skinned glTF avatar animated live by HMD-NeMo — from tracking logs or a UDP
 //! stream — in an egui window, or offscreen (screenshots, recordings, benchmarks).
 //!
-//! Library parts an engine can use without the UI: [`retarget`] (NeMo-22 → any humanoid glTF
-//! skin), [`avatar`] (loading it), [`render`] (the wgpu scene renderer), [`live`] (UDP frames
-//! through `nemo_core::log::OnlineResampler`).
+//! Library parts an engine can use without the UI (and, with `default-features = false`,
+//! without building eframe or wgpu): [`retarget`] (NeMo-22 → any humanoid glTF skin),
+//! [`avatar`] (loading it), [`mannequin`] (the generated default avatar), [`live`] (UDP frames
+//! through `nemo_core::log::OnlineResampler`). With the default feature `app`: [`render`] (the
+//! wgpu scene renderer), [`headless`] and the window ([`app`]).
 
+#[cfg(feature = "app")]
 pub mod app;
 pub mod avatar;
 pub mod engine;
+pub mod glb;
+#[cfg(feature = "app")]
 pub mod headless;
 pub mod live;
+pub mod mannequin;
 pub mod playback;
+#[cfg(feature = "app")]
 pub mod render;
 pub mod retarget;
+#[cfg(feature = "app")]
 pub mod view;
-
-/// The default avatar, committed with its CC0 licence (`assets/avatars/`).
-pub const DEFAULT_AVATAR: &str = "assets/avatars/quaternius-human-female.glb";
 
 /// Find a repository file from the working directory or from this crate's source tree, so the
 /// binary finds its assets and weights from anywhere inside a checkout.

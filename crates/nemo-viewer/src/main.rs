@@ -16,9 +16,13 @@ struct Args {
     /// HMD-NeMo weights.
     #[arg(long)]
     weights: Option<PathBuf>,
-    /// A humanoid glTF 2.0 avatar (.glb); default: the bundled CC0 Quaternius avatar.
+    /// A humanoid glTF 2.0 avatar (.glb or .gltf); default: the generated mannequin.
     #[arg(long)]
     avatar: Option<PathBuf>,
+    /// Write the generated mannequin to this .glb file and exit (to open it in Blender, or
+    /// to start an avatar of your own from its bones).
+    #[arg(long)]
+    write_mannequin: Option<PathBuf>,
     /// Take frames over UDP at this address (one .nemolog frame line per datagram).
     #[arg(long)]
     listen: Option<SocketAddr>,
@@ -56,11 +60,17 @@ struct Args {
 fn main() -> Result<()> {
     let args = Args::parse();
     let weights = args.weights.clone().unwrap_or_else(default_weights);
-    let avatar = args.avatar.clone().unwrap_or_else(|| nemo_viewer::repo_path(nemo_viewer::DEFAULT_AVATAR));
+    if let Some(out) = &args.write_mannequin {
+        let glb = nemo_viewer::mannequin::mannequin_glb(&nemo_core::skeleton::Skeleton::neutral());
+        std::fs::write(out, glb).with_context(|| format!("cannot write {}", out.display()))?;
+        println!("mannequin -> {}", out.display());
+        return Ok(());
+    }
+    let avatar = args.avatar.clone();
     let headless = args.screenshot.is_some() || args.record.is_some() || args.bench.is_some();
     if headless {
         let log = args.log.clone().context("--screenshot, --record and --bench need --log FILE")?;
-        let mut h = Headless::new(&weights, &log, &avatar)?;
+        let mut h = Headless::new(&weights, &log, avatar.as_deref())?;
         if let Some(s) = args.scenario {
             let mut settings = h.player.settings();
             settings.scenario = s;

@@ -4,6 +4,7 @@
 //!
 //! The screenshot test needs a wgpu adapter; Mesa's software adapters serve (scripts/setup.sh
 //! installs them). With none it fails, saying so; `NEMO_VIEWER_NO_GPU=1` skips it explicitly.
+#![cfg(feature = "app")]
 
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
@@ -29,11 +30,7 @@ fn screenshot_shows_the_avatar_inside_its_projected_box_and_nothing_far_outside(
         eprintln!("NEMO_VIEWER_NO_GPU=1: screenshot test skipped on purpose");
         return;
     }
-    let mut h = match Headless::new(
-        &repo("weights/nemo.pt"),
-        &repo("demo/walk-mc.nemolog"),
-        &repo(nemo_viewer::DEFAULT_AVATAR),
-    ) {
+    let mut h = match Headless::new(&repo("weights/nemo.pt"), &repo("demo/walk-mc.nemolog"), None) {
         Ok(h) => h,
         Err(e) => panic!("{e:#}\n(set NEMO_VIEWER_NO_GPU=1 to skip this test on a machine with no adapter at all)"),
     };
@@ -144,7 +141,7 @@ fn a_log_sent_over_loopback_reaches_the_session_at_60_hz() {
 
 fn viewer() -> ViewerState {
     let model = load_model(&repo("weights/nemo.pt")).unwrap_or_else(|e| panic!("{e:#}"));
-    let avatar = Avatar::load(&repo(nemo_viewer::DEFAULT_AVATAR)).unwrap_or_else(|e| panic!("{e}"));
+    let avatar = Avatar::mannequin().unwrap_or_else(|e| panic!("{e}"));
     let mut state = ViewerState::new(model, avatar).unwrap_or_else(|e| panic!("{e:#}"));
     state.open_log(&repo("demo/walk-mc.nemolog")).unwrap_or_else(|e| panic!("{e:#}"));
     state
@@ -214,4 +211,44 @@ fn ui_scrubbing_changes_the_pose() {
         _ => 0.0,
     };
     assert!(moved > 0.01, "scrubbing to frame {index} moved no joint ({moved} m)");
+}
+
+#[test]
+fn ui_browse_opens_a_dialog_and_an_avatar_file_replaces_the_avatar() {
+    // egui_file's path fields carry no accessible names; the viewer's own widgets are checked
+    // by the other UI tests.
+    let mut h = egui_kittest::Harness::builder()
+        .with_size(egui::Vec2::new(1280.0, 800.0))
+        .with_accessibility_check(false)
+        .build_ui_state(|ui, state: &mut ViewerState| state.ui(ui), viewer());
+    h.run();
+    h.get_by_label("Browse…").click();
+    h.run();
+    assert!(matches!(h.state().file_dialog, Some((nemo_viewer::app::Choosing::Log, _))), "no log dialog");
+    assert!(h.query_by_label_contains("Open a tracking log (.nemolog)").is_some(), "the dialog's window is not shown");
+    h.key_press(egui::Key::Escape);
+    h.run();
+    h.run();
+    assert!(h.state().file_dialog.is_none(), "Escape did not close the dialog");
+
+    // A dropped .glb is an avatar, not a log: written here from the mannequin at 1.2× size.
+    let dir = std::env::temp_dir().join(format!("nemo-viewer-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let file = dir.join("big-mannequin.glb");
+    let skeleton = nemo_core::skeleton::Skeleton::neutral().scaled(1.2);
+    std::fs::write(&file, nemo_viewer::mannequin::mannequin_glb(&skeleton)).unwrap_or_else(|e| panic!("{e}"));
+    let before = h.state().avatar.bounds_m().1.y;
+    h.state_mut().open_file(&file).unwrap_or_else(|e| panic!("{e:#}"));
+    h.run();
+    let after = h.state().avatar.bounds_m().1.y;
+    assert!(h.state().avatar_changed, "the window was not told to rebuild the meshes");
+    assert!((after / before - 1.2).abs() < 0.01, "avatar height {before} → {after} m");
+    assert!(h.state().status.contains("big-mannequin.glb"), "{}", h.state().status);
+    // A log still opens as a log, and a broken avatar is an error on the status line.
+    let broken = dir.join("broken.glb");
+    std::fs::write(&broken, b"glTF\x02\0\0\0nope").unwrap_or_else(|e| panic!("{e}"));
+    assert!(h.state_mut().open_file(&broken).is_err());
+    assert!(h.state().status.contains("broken.glb"), "{}", h.state().status);
+    assert!((h.state().avatar.bounds_m().1.y - after).abs() < 1e-6, "a failed load must keep the avatar");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,6 +3,7 @@
 //! overlays, contact points), passed in each frame. The same renderer draws into egui's render
 //! pass (the window, through a paint callback) and into an offscreen texture (`offscreen.rs`).
 
+pub mod adapter;
 pub mod camera;
 pub mod offscreen;
 pub mod overlay;

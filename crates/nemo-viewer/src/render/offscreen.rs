@@ -20,20 +20,19 @@ pub struct Gpu {
 }
 
 impl Gpu {
-    /// The first adapter wgpu offers for the backends in `WGPU_BACKEND` (default: all built in).
+    /// The best adapter (`adapter::choose`) among those wgpu finds for the backends in
+    /// `WGPU_BACKEND` (default: all built in).
     pub fn new() -> Result<Self> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::from_env().unwrap_or_default(),
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            apply_limit_buckets: false,
-        }))
-        .context(
-            "no GPU adapter: wgpu found no Vulkan or GL driver. Without a GPU install Mesa's software \
-             drivers (`bash scripts/setup.sh` does: mesa-vulkan-drivers libvulkan1 libegl1), or set \
-             WGPU_BACKEND=vulkan|gl to pick one",
-        )?;
+        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+        let adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        let Some(adapter) = super::adapter::choose(&adapters, None).cloned() else {
+            bail!(
+                "no GPU adapter: wgpu found no Vulkan or GL driver. Without a GPU install Mesa's software \
+                 drivers (`bash scripts/setup.sh` does: mesa-vulkan-drivers libvulkan1 libegl1), or set \
+                 WGPU_BACKEND=vulkan|gl to pick one"
+            );
+        };
         let info = adapter.get_info();
         let limits = wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits());
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {

@@ -31,6 +31,11 @@ impl Preset {
             Self::Vrm1 => "VRM 1.0",
         }
     }
+
+    /// The first name this preset looks for as NeMo-22 `joint`'s bone (lower case).
+    pub fn bone_name(self, joint: usize) -> &'static str {
+        names(self)[joint.min(JOINT_COUNT - 1)][0]
+    }
 }
 
 /// The NeMo-22 joints an avatar must have (spine1–3 and the collars, neck and toes are

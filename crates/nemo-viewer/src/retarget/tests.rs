@@ -1,6 +1,6 @@
 //! Retargeting tests: generated glTF skeletons with Mixamo, VRM 0.x and VRM 1.0 naming, in T-
 //! and A-pose, with rolled joint frames and facing either way, must reproduce NeMo-22's joints
-//! exactly (they have NeMo-22's proportions); the committed Quaternius avatars must put their
+//! exactly (they have NeMo-22's proportions); the CC0 Quaternius avatars (`../shared/assets`) must put their
 //! hands on NeMo-22's wrists and their head on its head; a non-humanoid is refused by name.
 
 use std::path::Path;
@@ -128,27 +128,7 @@ fn rig_glb(names: &[Option<&str>; JOINT_COUNT], rig: Rig, extensions: Option<Val
 }
 
 fn glb(json_bytes: &[u8], bin: &[u8]) -> Vec<u8> {
-    let pad = |v: &mut Vec<u8>, byte: u8| {
-        while v.len() % 4 != 0 {
-            v.push(byte);
-        }
-    };
-    let mut json_chunk = json_bytes.to_vec();
-    pad(&mut json_chunk, b' ');
-    let mut bin_chunk = bin.to_vec();
-    pad(&mut bin_chunk, 0);
-    let total = 12 + 8 + json_chunk.len() + 8 + bin_chunk.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_chunk.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_chunk);
-    out.extend_from_slice(&(bin_chunk.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin_chunk);
-    out
+    crate::glb::write_glb(json_bytes, bin)
 }
 
 fn load(bytes: &[u8], name: &str) -> Avatar {
@@ -339,7 +319,16 @@ fn malformed_gltf_is_an_error_naming_the_file() {
     assert!(err.as_deref().is_some_and(|e| e.contains("static.glb: no skin")), "{err:?}");
 }
 
-/// The committed CC0 avatars, on the demo log's ground truth: where their hand bones and head
+/// Where the CC0 avatars live: `../shared/assets` beside the checkout (they are not committed),
+/// or `NEMO_ASSETS`.
+fn shared_assets() -> std::path::PathBuf {
+    match std::env::var_os("NEMO_ASSETS") {
+        Some(dir) => dir.into(),
+        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/assets"),
+    }
+}
+
+/// The CC0 Quaternius avatars, on the demo log's ground truth: where their hand bones and head
 /// land against NeMo-22's wrists and head.
 #[test]
 fn quaternius_avatars_put_hands_on_the_wrists_and_the_head_on_the_head() {
@@ -349,7 +338,9 @@ fn quaternius_avatars_put_hands_on_the_wrists_and_the_head_on_the_head() {
     };
     let skeleton = Skeleton::neutral();
     for file in ["quaternius-human-male.glb", "quaternius-human-female.glb"] {
-        let avatar = match Avatar::load(&crate::repo_path(&format!("assets/avatars/{file}"))) {
+        let path = shared_assets().join(file);
+        assert!(path.exists(), "no avatar at {}: put ../shared beside the checkout or set NEMO_ASSETS", path.display());
+        let avatar = match Avatar::load(&path) {
             Ok(a) => a,
             Err(e) => panic!("{e}"),
         };

@@ -1,0 +1,100 @@
+//! The glTF part of the bad-input corpus (`tests/bad-input/gltf/`, written by
+//! `tests/bad-input/gltf_corpus.py`): every broken avatar is an error that names the file and
+//! what is wrong (the substrings `expected.json` lists), through the library (loading, then
+//! bone mapping and calibration) and through the `nemo-viewer` binary; none panics, none loops.
+//! The good humanoid loads and retargets.
+
+use std::collections::BTreeMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use nemo_core::skeleton::Skeleton;
+use nemo_viewer::avatar::Avatar;
+use nemo_viewer::retarget::Retargeter;
+
+fn corpus() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad-input")
+}
+
+fn gltf_cases() -> BTreeMap<String, Vec<String>> {
+    let path = corpus().join("expected.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let all: BTreeMap<String, Vec<String>> = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+    all.into_iter().filter(|(name, _)| name.starts_with("gltf/")).collect()
+}
+
+/// What the viewer does with an avatar before drawing it.
+fn load_and_map(path: &Path) -> Result<String, String> {
+    let avatar = Avatar::load(path).map_err(|e| e.to_string())?;
+    let r = Retargeter::new(&avatar, &Skeleton::neutral()).map_err(|e| e.to_string())?;
+    Ok(format!("{} bones, {}", avatar.skeleton.joints.len(), r.map.preset.name()))
+}
+
+#[test]
+fn every_broken_avatar_is_a_clear_error_and_none_panics() {
+    let cases = gltf_cases();
+    assert!(cases.len() >= 20, "only {} glTF files in the corpus", cases.len());
+    let mut failures = Vec::new();
+    for (name, wants) in &cases {
+        let path = corpus().join(name);
+        let start = Instant::now();
+        let result = catch_unwind(AssertUnwindSafe(|| load_and_map(&path)));
+        let took = start.elapsed();
+        match result {
+            Err(_) => failures.push(format!("{name}: PANICKED")),
+            Ok(Ok(what)) => failures.push(format!("{name}: accepted ({what})")),
+            Ok(Err(message)) => {
+                if let Some(w) = wants.iter().find(|w| !message.contains(w.as_str())) {
+                    failures.push(format!("{name}: error lacks {w:?}: {message}"));
+                }
+            }
+        }
+        // Bounded work: a small file must not take long whatever it declares.
+        if took > Duration::from_secs(2) {
+            failures.push(format!("{name}: took {took:?}"));
+        }
+    }
+    assert!(failures.is_empty(), "{} of {} files:\n{}", failures.len(), cases.len(), failures.join("\n"));
+}
+
+#[test]
+fn the_good_humanoid_loads_and_maps_every_bone() {
+    let path = corpus().join("good/humanoid.glb");
+    let avatar = Avatar::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let r = Retargeter::new(&avatar, &Skeleton::neutral()).unwrap_or_else(|e| panic!("{e}"));
+    assert!(r.map.bones.iter().all(Option::is_some), "{:?}", r.map.bones);
+    assert_eq!(avatar.indices.len(), 3 * 22);
+}
+
+#[cfg(feature = "app")]
+#[test]
+fn every_broken_avatar_fails_the_binary_with_a_clear_error() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = std::env::temp_dir().join(format!("nemo-viewer-bad-{}.png", std::process::id()));
+    let mut failures = Vec::new();
+    for (name, wants) in &gltf_cases() {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_nemo-viewer"))
+            .arg("--avatar")
+            .arg(corpus().join(name))
+            .arg("--log")
+            .arg(root.join("demo/walk-mc.nemolog"))
+            .arg("--screenshot")
+            .arg(&out)
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run nemo-viewer: {e}"));
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        if run.status.success() {
+            failures.push(format!("{name}: exit code 0"));
+        } else if stderr.contains("panicked") || run.status.code().is_none() {
+            failures.push(format!("{name}: crashed: {stderr}"));
+        } else if let Some(w) = std::iter::once(name.trim_start_matches("gltf/").to_string())
+            .chain(wants.iter().cloned())
+            .find(|w| !stderr.contains(w.as_str()))
+        {
+            failures.push(format!("{name}: stderr lacks {w:?}: {stderr}"));
+        }
+    }
+    let _ = std::fs::remove_file(&out);
+    assert!(failures.is_empty(), "{} files:\n{}", failures.len(), failures.join("\n"));
+}
