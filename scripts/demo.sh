@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job (README.md names this command): set everything up, then show the shipped
-# HMD-NeMo weights animating the bundled avatar over the demo log, frame by frame, as an engine
+# HMD-NeMo weights animating the generated mannequin over the demo log, frame by frame, as an engine
 # would — in a window when there is a display, otherwise recorded to .cache/demo/ — and print
 # the metrics against the logs' ground truth (HT and MC). The test-split evaluation of both
 # models is `nemo eval` / `python -m nemo_torch.eval` (see weights/README.md).
