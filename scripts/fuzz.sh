@@ -22,8 +22,8 @@ mkdir -p fuzz/logs
 cd fuzz
 # -rss_limit_mb: the bound every reader promises (a reader that allocates past it is a finding);
 # -timeout: a hang is an input that takes over 10 s.
-# NEMO_FUZZ_SANITIZER=none trades AddressSanitizer for 2-4x the executions: the readers are safe
-# Rust (bounds and overflow checks stay on); the SIMD kernels' unsafe code wants address runs.
+# NEMO_FUZZ_SANITIZER=none trades AddressSanitizer for more executions per second: the readers
+# are safe Rust (bounds and overflow checks stay on); the SIMD kernels' unsafe code wants ASan.
 nice -n 19 cargo +nightly fuzz run -O -s "${NEMO_FUZZ_SANITIZER:-address}" "$target" "corpus/$target" -- \
   -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
   2>&1 | tee "logs/$target.last" | grep -E '^#[0-9]+.*(INITED|DONE|pulse)|stat::|ERROR|panicked' || true
