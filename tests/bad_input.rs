@@ -104,6 +104,10 @@ fn fuzzer_findings_stay_fixed() {
         let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{e}"));
         let started = std::time::Instant::now();
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if name.starts_with("gltf") {
+            // Avatars: crates/nemo-viewer/tests/bad_gltf.rs.
+            continue;
+        }
         let result = catch_unwind(AssertUnwindSafe(|| {
             if name.starts_with("pickle") {
                 nemo_core::checkpoint::read_state_dict(&bytes).map(|_| ()).map_err(|e| e.to_string())

@@ -147,6 +147,13 @@ def gltfs(write):
     variant("view_past_buffer.glb", edit(lambda r: r["bufferViews"][0].update(byteOffset=10_000_000)), "buffer view 0")
     variant("accessor_missing.glb", edit(lambda r: r["meshes"][0]["primitives"][0]["attributes"].update(POSITION=99)),
             "not a valid glTF 2.0 file", "accessor")
+    # Attributes of a type glTF does not allow there (the gltf reader assumed them: a fuzzer find).
+    variant("joints_are_floats.glb", edit(lambda r: r["meshes"][0]["primitives"][0]["attributes"].update(JOINTS_0=1)),
+            "JOINTS_0", "accessor 1")
+    variant("indices_are_floats.glb", edit(lambda r: r["meshes"][0]["primitives"][0].update(indices=0)),
+            "indices", "accessor 0")
+    variant("positions_are_vec2.glb", edit(lambda r: r["accessors"][0].update(type="VEC2", min=[0, 0], max=[1, 1])),
+            "POSITION")
     # Skinning data.
     variant("joint_index_out_of_range.glb", lambda h: setitem(h.joints, 5, [40, 0, 0, 0]), "vertex 5 uses joint 40")
     variant("weights_all_zero.glb", lambda h: setitem(h.weights, 3, [0.0, 0.0, 0.0, 0.0]), "vertex 3 has no positive weight")

@@ -219,6 +219,30 @@ fn precheck(json: &serde_json::Value) -> Result<(), String> {
     Ok(())
 }
 
+/// The component types and shape glTF 2.0 allows for what the loader reads: the `gltf`
+/// reader assumes them (`unreachable!` on any other component type, found by fuzzing).
+fn check_kind(accessor: &gltf::Accessor<'_>, what: &str) -> Result<(), String> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    let (types, dims): (&[T], D) = match what {
+        "POSITION" | "NORMAL" => (&[T::F32], D::Vec3),
+        "JOINTS_0" => (&[T::U8, T::U16], D::Vec4),
+        "WEIGHTS_0" => (&[T::F32, T::U8, T::U16], D::Vec4),
+        "TEXCOORD_0" => (&[T::F32, T::U8, T::U16], D::Vec2),
+        "indices" => (&[T::U8, T::U16, T::U32], D::Scalar),
+        "inverseBindMatrices" => (&[T::F32], D::Mat4),
+        _ => return Ok(()),
+    };
+    if !types.contains(&accessor.data_type()) || accessor.dimensions() != dims {
+        return Err(format!(
+            "accessor {} is {:?} {:?}; glTF allows {types:?} {dims:?} here",
+            accessor.index(),
+            accessor.data_type(),
+            accessor.dimensions()
+        ));
+    }
+    Ok(())
+}
+
 /// An accessor's bytes must lie inside its buffer view, and the view inside its buffer: the
 /// `gltf` reader returns nothing for one that does not, which would read as a missing
 /// attribute. Sparse accessors are refused (skinned avatars do not use them).
@@ -267,6 +291,7 @@ fn skeleton_of<'a>(
 ) -> Result<AvatarSkeleton, String> {
     if let Some(ibm) = skin.inverse_bind_matrices() {
         check_accessor(&ibm, buffer_lengths).map_err(|m| format!("skin {}: {m}", skin.index()))?;
+        check_kind(&ibm, "inverseBindMatrices").map_err(|m| format!("skin {}: {m}", skin.index()))?;
     }
     let node_count = document.nodes().len();
     let mut parent_node = vec![None; node_count];
@@ -343,10 +368,13 @@ fn append_primitive<'a>(
     indices: &mut Vec<u32>,
 ) -> Result<(), String> {
     for (semantic, accessor) in primitive.attributes() {
-        check_accessor(&accessor, buffer_lengths).map_err(|m| format!("{semantic:?}: {m}"))?;
+        let name = semantic.to_string();
+        check_accessor(&accessor, buffer_lengths).map_err(|m| format!("{name}: {m}"))?;
+        check_kind(&accessor, &name).map_err(|m| format!("{name}: {m}"))?;
     }
     if let Some(indices) = primitive.indices() {
         check_accessor(&indices, buffer_lengths).map_err(|m| format!("indices: {m}"))?;
+        check_kind(&indices, "indices").map_err(|m| format!("indices: {m}"))?;
     }
     let reader = primitive.reader(get.clone());
     let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("no POSITION")?.collect();

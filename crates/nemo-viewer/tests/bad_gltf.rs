@@ -58,6 +58,26 @@ fn every_broken_avatar_is_a_clear_error_and_none_panics() {
     assert!(failures.is_empty(), "{} of {} files:\n{}", failures.len(), cases.len(), failures.join("\n"));
 }
 
+/// Avatars the fuzzer found (FUZZING.md), kept as found: each is refused, quickly.
+#[test]
+fn fuzzer_findings_stay_fixed() {
+    let dir = corpus().join("regressions");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+        let path = entry.unwrap_or_else(|e| panic!("{e}")).path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if !name.starts_with("gltf") {
+            continue;
+        }
+        seen += 1;
+        let start = Instant::now();
+        let result = catch_unwind(AssertUnwindSafe(|| load_and_map(&path)));
+        assert!(matches!(result, Ok(Err(_))), "{name}: not refused cleanly: {result:?}");
+        assert!(start.elapsed() < Duration::from_secs(1), "{name}: {:?}", start.elapsed());
+    }
+    assert!(seen > 0, "no glTF findings in {}", dir.display());
+}
+
 #[test]
 fn the_good_humanoid_loads_and_maps_every_bone() {
     let path = corpus().join("good/humanoid.glb");
