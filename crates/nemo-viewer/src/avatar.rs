@@ -99,16 +99,14 @@ impl Avatar {
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, AvatarError> {
         let gltf_err = |message: String| AvatarError::Gltf { path: path.to_path_buf(), message };
         let content = |message: String| AvatarError::Content { path: path.to_path_buf(), message };
-        let json = raw_json(bytes);
-        if let Some(json) = &json {
-            precheck(json).map_err(gltf_err)?;
-        }
+        let json = raw_json(bytes).map_err(gltf_err)?;
+        precheck(&json).map_err(gltf_err)?;
         // gltf-json 1.4 panics on some invalid files (one is caught above); a parser bug must
         // still be an error here, not a crash of the viewer.
         let parsed = std::panic::catch_unwind(|| gltf::Gltf::from_slice(bytes))
             .map_err(|_| gltf_err("the glTF parser failed on this file".into()))?;
         let gltf = parsed.map_err(|e| gltf_err(e.to_string()))?;
-        let root_extensions = json.and_then(|v| v.get("extensions").cloned());
+        let root_extensions = json.get("extensions").cloned();
         let document = &gltf.document;
 
         let mut buffers: Vec<Vec<u8>> = Vec::new();
@@ -189,15 +187,18 @@ impl Avatar {
 }
 
 /// The file's JSON, parsed directly: for the root `extensions` (the `gltf` crate is built
-/// without its extension features to keep the build small) and the pre-check.
-fn raw_json(bytes: &[u8]) -> Option<serde_json::Value> {
+/// without its extension features to keep the build small) and the pre-check. Strict JSON
+/// (UTF-8, nothing after the value but the GLB chunk's padding), as glTF requires — `gltf`
+/// alone accepted trailing bytes, which let a file slip past the pre-check (fuzzing).
+fn raw_json(bytes: &[u8]) -> Result<serde_json::Value, String> {
     let json: &[u8] = if bytes.starts_with(b"glTF") {
-        let length = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
-        bytes.get(20..20usize.checked_add(length)?)?
+        let cut = || "the GLB header or its JSON chunk is cut short".to_string();
+        let length = bytes.get(12..16).and_then(|b| b.try_into().ok()).map(u32::from_le_bytes).ok_or_else(cut)?;
+        bytes.get(20..20usize.saturating_add(length as usize)).ok_or_else(cut)?
     } else {
         bytes
     };
-    serde_json::from_slice(json).ok()
+    serde_json::from_slice(json).map_err(|e| format!("the JSON is not valid: {e}"))
 }
 
 /// What gltf-json 1.4's validation indexes without checking: a primitive's `POSITION`
