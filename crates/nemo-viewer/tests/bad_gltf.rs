@@ -58,7 +58,24 @@ fn every_broken_avatar_is_a_clear_error_and_none_panics() {
     assert!(failures.is_empty(), "{} of {} files:\n{}", failures.len(), cases.len(), failures.join("\n"));
 }
 
-/// Avatars the fuzzer found (FUZZING.md), kept as found: each is refused, quickly.
+/// Load, map and pose one frame (hands onto targets, as the viewer does): every skinning
+/// matrix must be finite.
+fn pose_rest(path: &Path) -> Result<(), String> {
+    let avatar = Avatar::load(path).map_err(|e| e.to_string())?;
+    let skeleton = Skeleton::neutral();
+    let r = Retargeter::new(&avatar, &skeleton).map_err(|e| e.to_string())?;
+    let rest = skeleton.rest_positions_m();
+    let mut out = nemo_viewer::retarget::SkinPose::default();
+    r.pose(&[glam::Quat::IDENTITY; nemo_core::skeleton::JOINT_COUNT], rest[0], &rest, &mut out);
+    match out.skinning.iter().all(|m| m.is_finite()) {
+        true => Ok(()),
+        false => Err("a non-finite skinning matrix".into()),
+    }
+}
+
+/// Avatars the fuzzer found (FUZZING.md), kept as found, each quickly: `gltf-pose-*` are
+/// valid files that crashed when posed and must now pose to finite matrices; the others must
+/// be refused.
 #[test]
 fn fuzzer_findings_stay_fixed() {
     let dir = corpus().join("regressions");
@@ -71,8 +88,13 @@ fn fuzzer_findings_stay_fixed() {
         }
         seen += 1;
         let start = Instant::now();
-        let result = catch_unwind(AssertUnwindSafe(|| load_and_map(&path)));
-        assert!(matches!(result, Ok(Err(_))), "{name}: not refused cleanly: {result:?}");
+        if name.starts_with("gltf-pose") {
+            let result = catch_unwind(AssertUnwindSafe(|| pose_rest(&path)));
+            assert!(matches!(result, Ok(Ok(()))), "{name}: {result:?}");
+        } else {
+            let result = catch_unwind(AssertUnwindSafe(|| load_and_map(&path)));
+            assert!(matches!(result, Ok(Err(_))), "{name}: not refused cleanly: {result:?}");
+        }
         assert!(start.elapsed() < Duration::from_secs(1), "{name}: {:?}", start.elapsed());
     }
     assert!(seen > 0, "no glTF findings in {}", dir.display());

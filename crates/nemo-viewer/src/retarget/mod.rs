@@ -445,7 +445,13 @@ fn two_bone_ik(a: Vec3, b: Vec3, c: Vec3, target: Vec3) -> (Quat, Quat) {
     if l1 < 1e-6 || l2 < 1e-6 || d < 1e-6 {
         return (Quat::IDENTITY, Quat::IDENTITY);
     }
-    let reach = d.clamp((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-4);
+    // A bone shorter than the 0.1 mm margin leaves no reach to solve for (and `clamp` would
+    // panic on the empty range: a fuzzer find): keep the arm as it is.
+    let (shortest, longest) = ((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-4);
+    if !(shortest < longest) {
+        return (Quat::IDENTITY, Quat::IDENTITY);
+    }
+    let reach = d.clamp(shortest, longest);
     let dir = to_target / d;
     // The bend plane: current elbow direction off the target line (a fallback when straight).
     let mut pole = (b - a) - dir * (b - a).dot(dir);
