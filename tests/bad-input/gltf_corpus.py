@@ -164,6 +164,7 @@ def gltfs(write):
     variant("inverse_bind_singular.glb", lambda h: setitem(h.inverse_binds, 3, [0.0] * 16), "inverse bind matrix of joint 3")
     variant("inverse_bind_nan.glb", lambda h: setitem(h.inverse_binds, 0, [math.nan] * 16), "inverse bind matrix of joint 0")
     variant("normals_fewer_than_positions.glb", lambda h: h.normals.pop(), "attribute counts differ")
+    variant("skin_joint_twice.glb", edit(lambda r: r["skins"][0]["joints"].__setitem__(6, 2)), "skin 0 lists node 2 twice")
     variant("skin_without_joints.glb", edit(lambda r: r["skins"][0].update(joints=[])), "skin 0")
     variant("no_skin.glb", edit(lambda r: (r.pop("skins"), r["nodes"][-1].pop("skin"))), "no skin")
     # Hierarchies: a cycle, and skeletons that are no humanoid.

@@ -329,6 +329,11 @@ fn skeleton_of<'a>(
             joint_nodes.len()
         ));
     }
+    for (i, node) in joint_nodes.iter().enumerate() {
+        if let Some(first) = joint_nodes[..i].iter().position(|n| n.index() == node.index()) {
+            return Err(format!("skin {} lists node {} twice (joints {first} and {i})", skin.index(), node.index()));
+        }
+    }
     let skin_index_of_node = |node: usize| joint_nodes.iter().position(|n| n.index() == node);
     let mut raw: Vec<AvatarJoint> = Vec::with_capacity(joint_nodes.len());
     for (i, node) in joint_nodes.iter().enumerate() {

@@ -307,7 +307,7 @@ impl Retargeter {
             };
         }
         let pelvis_offset_m = rest_position_m[pelvis_bone] - nemo_rest[0];
-        Ok(Self {
+        let retargeter = Self {
             map,
             reach: Reach::default(),
             nemo_from_mesh_rotation: rotation,
@@ -328,7 +328,20 @@ impl Retargeter {
             pelvis_bone,
             skip_aim,
             nemo_rest_m: nemo_rest,
-        })
+        };
+        // A calibration built from degenerate bones (zero-length, coincident, duplicated) can be
+        // NaN without any single check above failing: pose the rest body once and refuse the
+        // avatar if that is not finite, rather than draw garbage every frame (a fuzzer find).
+        let mut probe = SkinPose::default();
+        let rest_world = nemo_core::fk::forward_kinematics(skeleton, &[Quat::IDENTITY; JOINT_COUNT], nemo_rest[0]);
+        retargeter.pose(&[Quat::IDENTITY; JOINT_COUNT], nemo_rest[0], &rest_world.map(|w| w.position_m), &mut probe);
+        if let Some(bad) = probe.skinning.iter().position(|m| !m.is_finite()) {
+            return Err(degenerate(format!(
+                "bone '{}' gets a non-finite transform in the rest pose (degenerate or duplicated bones)",
+                joints[bad].name
+            )));
+        }
+        Ok(retargeter)
     }
 
     pub fn joint_count(&self) -> usize {
