@@ -119,7 +119,7 @@ impl ViewerState {
     /// Replace the avatar (errors go to the status line as well as to the caller): the bone map
     /// and calibration are redone for the current body; the window rebuilds the GPU meshes.
     pub fn open_avatar(&mut self, path: &Path) -> Result<()> {
-        let skeleton = self.retargeter_skeleton();
+        let skeleton = self.engine_skeleton().unwrap_or_else(nemo_core::skeleton::Skeleton::neutral);
         let result =
             Avatar::load(path).map_err(anyhow::Error::from).and_then(|a| Ok((Retargeter::new(&a, &skeleton)?, a)));
         match result {
@@ -186,11 +186,12 @@ impl ViewerState {
         }
     }
 
-    fn retargeter_skeleton(&self) -> nemo_core::skeleton::Skeleton {
+    /// The body the running engine animates (the live stream's, else the log's), if any.
+    fn engine_skeleton(&self) -> Option<nemo_core::skeleton::Skeleton> {
         match (&self.live, &self.player) {
-            (Some(live), _) => live.engine.skeleton(),
-            (None, Some(p)) => p.skeleton(),
-            _ => nemo_core::skeleton::Skeleton::neutral(),
+            (Some(live), _) => Some(live.engine.skeleton()),
+            (None, Some(p)) => Some(p.skeleton()),
+            _ => None,
         }
     }
 
@@ -283,10 +284,7 @@ impl ViewerState {
     }
 
     fn sync_retargeter(&mut self) {
-        if self.live.is_none() && self.player.is_none() {
-            return;
-        }
-        let skeleton = self.retargeter_skeleton();
+        let Some(skeleton) = self.engine_skeleton() else { return };
         if (skeleton.height_m() - self.retargeter.calibrated_height_m).abs() > 1e-4 {
             match Retargeter::new(&self.avatar, &skeleton) {
                 Ok(r) => self.retargeter = r,

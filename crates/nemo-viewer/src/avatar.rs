@@ -244,10 +244,12 @@ fn check_kind(accessor: &gltf::Accessor<'_>, what: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// An accessor's bytes must lie inside its buffer view, and the view inside its buffer: the
-/// `gltf` reader returns nothing for one that does not, which would read as a missing
-/// attribute. Sparse accessors are refused (skinned avatars do not use them).
-fn check_accessor(accessor: &gltf::Accessor<'_>, buffer_lengths: &[usize]) -> Result<(), String> {
+/// An accessor the loader reads as `what` (a vertex attribute's name, `indices` or
+/// `inverseBindMatrices`): its bytes inside its buffer view and the view inside its buffer
+/// (the `gltf` reader returns nothing for one that is not, which would read as a missing
+/// attribute), then its type ([`check_kind`]). Sparse accessors are refused (skinned avatars do
+/// not use them).
+fn check_accessor(accessor: &gltf::Accessor<'_>, what: &str, buffer_lengths: &[usize]) -> Result<(), String> {
     let a = accessor.index();
     if accessor.sparse().is_some() {
         return Err(format!("accessor {a} is sparse, which avatars' skinned attributes do not support"));
@@ -281,7 +283,7 @@ fn check_accessor(accessor: &gltf::Accessor<'_>, buffer_lengths: &[usize]) -> Re
             view.offset().saturating_add(view.length())
         ));
     }
-    Ok(())
+    check_kind(accessor, what)
 }
 
 fn skeleton_of<'a>(
@@ -291,8 +293,8 @@ fn skeleton_of<'a>(
     buffer_lengths: &[usize],
 ) -> Result<AvatarSkeleton, String> {
     if let Some(ibm) = skin.inverse_bind_matrices() {
-        check_accessor(&ibm, buffer_lengths).map_err(|m| format!("skin {}: {m}", skin.index()))?;
-        check_kind(&ibm, "inverseBindMatrices").map_err(|m| format!("skin {}: {m}", skin.index()))?;
+        check_accessor(&ibm, "inverseBindMatrices", buffer_lengths)
+            .map_err(|m| format!("skin {}: {m}", skin.index()))?;
     }
     let node_count = document.nodes().len();
     let mut parent_node = vec![None; node_count];
@@ -375,12 +377,10 @@ fn append_primitive<'a>(
 ) -> Result<(), String> {
     for (semantic, accessor) in primitive.attributes() {
         let name = semantic.to_string();
-        check_accessor(&accessor, buffer_lengths).map_err(|m| format!("{name}: {m}"))?;
-        check_kind(&accessor, &name).map_err(|m| format!("{name}: {m}"))?;
+        check_accessor(&accessor, &name, buffer_lengths).map_err(|m| format!("{name}: {m}"))?;
     }
     if let Some(indices) = primitive.indices() {
-        check_accessor(&indices, buffer_lengths).map_err(|m| format!("indices: {m}"))?;
-        check_kind(&indices, "indices").map_err(|m| format!("indices: {m}"))?;
+        check_accessor(&indices, "indices", buffer_lengths).map_err(|m| format!("indices: {m}"))?;
     }
     let reader = primitive.reader(get.clone());
     let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("no POSITION")?.collect();

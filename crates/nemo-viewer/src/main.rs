@@ -66,11 +66,10 @@ fn main() -> Result<()> {
         println!("mannequin -> {}", out.display());
         return Ok(());
     }
-    let avatar = args.avatar.clone();
     let headless = args.screenshot.is_some() || args.record.is_some() || args.bench.is_some();
     if headless {
         let log = args.log.clone().context("--screenshot, --record and --bench need --log FILE")?;
-        let mut h = Headless::new(&weights, &log, avatar.as_deref())?;
+        let mut h = Headless::new(&weights, &log, args.avatar.as_deref())?;
         if let Some(s) = args.scenario {
             let mut settings = h.player.settings();
             settings.scenario = s;
@@ -98,7 +97,7 @@ fn main() -> Result<()> {
     }
     nemo_viewer::app::run_window(nemo_viewer::app::Launch {
         weights,
-        avatar,
+        avatar: args.avatar,
         log: args.log,
         listen: args.listen,
         scenario: args.scenario,

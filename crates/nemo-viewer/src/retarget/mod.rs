@@ -333,8 +333,7 @@ impl Retargeter {
         // NaN without any single check above failing: pose the rest body once and refuse the
         // avatar if that is not finite, rather than draw garbage every frame (a fuzzer find).
         let mut probe = SkinPose::default();
-        let rest_world = nemo_core::fk::forward_kinematics(skeleton, &[Quat::IDENTITY; JOINT_COUNT], nemo_rest[0]);
-        retargeter.pose(&[Quat::IDENTITY; JOINT_COUNT], nemo_rest[0], &rest_world.map(|w| w.position_m), &mut probe);
+        retargeter.pose(&[Quat::IDENTITY; JOINT_COUNT], nemo_rest[0], &nemo_rest, &mut probe);
         if let Some(bad) = probe.skinning.iter().position(|m| !m.is_finite()) {
             return Err(degenerate(format!(
                 "bone '{}' gets a non-finite transform in the rest pose (degenerate or duplicated bones)",

@@ -12,6 +12,7 @@ use serde_json::{Value, json};
 
 use super::*;
 use crate::avatar::Avatar;
+use crate::glb::write_glb;
 
 const MIXAMO: [&str; JOINT_COUNT] = [
     "mixamorig:Hips",
@@ -124,11 +125,7 @@ fn rig_glb(names: &[Option<&str>; JOINT_COUNT], rig: Rig, extensions: Option<Val
     if let Some(ext) = extensions {
         root["extensions"] = ext;
     }
-    glb(&serde_json::to_vec(&root).unwrap_or_default(), &ibm_bytes)
-}
-
-fn glb(json_bytes: &[u8], bin: &[u8]) -> Vec<u8> {
-    crate::glb::write_glb(json_bytes, bin)
+    write_glb(&serde_json::to_vec(&root).unwrap_or_default(), &ibm_bytes)
 }
 
 fn load(bytes: &[u8], name: &str) -> Avatar {
@@ -314,7 +311,7 @@ fn a_non_humanoid_is_refused_naming_the_bones_it_lacks() {
 fn malformed_gltf_is_an_error_naming_the_file() {
     let err = Avatar::from_bytes(b"glTF\x02\0\0\0garbage", Path::new("broken.glb")).err().map(|e| e.to_string());
     assert!(err.as_deref().is_some_and(|e| e.starts_with("broken.glb: not a valid glTF 2.0 file")), "{err:?}");
-    let no_skin = glb(br#"{"asset":{"version":"2.0"},"nodes":[{"name":"a"}]}"#, &[]);
+    let no_skin = write_glb(br#"{"asset":{"version":"2.0"},"nodes":[{"name":"a"}]}"#, &[]);
     let err = Avatar::from_bytes(&no_skin, Path::new("static.glb")).err().map(|e| e.to_string());
     assert!(err.as_deref().is_some_and(|e| e.contains("static.glb: no skin")), "{err:?}");
 }
