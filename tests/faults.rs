@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 
 use glam::{Quat, Vec3};
 use nemo_core::headset::{HmdFrame, Pose6};
-use nemo_core::model::{HmdNemo, Session, SessionBatch, SettingError, UserHeight, is_finite};
+use nemo_core::model::{HmdNemo, Session, SessionBatch, SessionSignal, SettingError, UserHeight, is_finite};
 use proptest::prelude::*;
 
 fn model() -> &'static HmdNemo {
@@ -243,4 +243,42 @@ fn a_batch_applies_the_same_policy_as_its_sessions() {
             assert_eq!(bodies[i], *s.step(&frames[i]), "stream {i}, frame {k}");
         }
     }
+}
+
+#[test]
+fn the_signal_side_alone_applies_the_session_policy() {
+    // The same stream through a session and through its signal side alone (what an engine
+    // running the network itself, and the `session` fuzz target, drive): the same decisions,
+    // and the features the session's network was given are what the signal side returns.
+    let mut session = Session::new(model());
+    let mut signal = SessionSignal::new();
+    let mut nan_head = standing(0.0);
+    nan_head.head.position_m.x = f32::NAN;
+    let mut far = standing(0.0);
+    far.head.position_m.x += 5.0;
+    let mut stream: Vec<(f64, HmdFrame)> = (0..40).map(|k| (k as f64 / 60.0, standing(k as f32 / 60.0))).collect();
+    stream.extend([
+        (0.5, standing(0.0)),
+        (f64::NAN, standing(0.0)),
+        (0.7, nan_head),
+        (0.72, far),
+        (3600.0, standing(1.0)),
+    ]);
+    let mut admitted = 0;
+    for (t, frame) in &stream {
+        let body = *session.step_at(*t, frame);
+        match signal.step_at(*t, frame) {
+            Some(s) => {
+                admitted += 1;
+                assert!(s.features.iter().all(|f| f.is_finite()) && s.heading.position_m.is_finite());
+                assert!(is_finite(&body));
+            }
+            None => assert_eq!(body, *session.pose(), "a skipped frame leaves the body"),
+        }
+        assert_eq!(signal.faults(), session.faults(), "at t = {t}");
+    }
+    assert_eq!(admitted, stream.len() - 2, "the late and the NaN-time frames are skipped");
+    let faults = signal.faults();
+    // Restarts: the 5 m step, then the hour's gap and (back from 5 m away) a second step.
+    assert_eq!((faults.skipped_frames, faults.held_frames, faults.restarts), (2, 1, 3), "{faults:?}");
 }

@@ -19,7 +19,7 @@ def world_to_heading(p: torch.Tensor, yaw: torch.Tensor, origin: torch.Tensor) -
     return (yaw_matrix(yaw).transpose(-1, -2)[..., None, :, :] @ (p - origin[..., None, :])[..., None])[..., 0]
 
 
-def nemo_loss(out: dict, batch: dict, fk: ForwardKinematics, fps: float) -> tuple[torch.Tensor, dict]:
+def nemo_loss(out: dict, batch: dict, fk: ForwardKinematics, fps: float, w_rot: float = W_ROT) -> tuple[torch.Tensor, dict]:
     rot6d = out["rot6d"].float()
     root = out["root_m"].float()
     joints_h = fk(rot6d_to_matrix(rot6d), root)
@@ -34,7 +34,7 @@ def nemo_loss(out: dict, batch: dict, fk: ForwardKinematics, fps: float) -> tupl
         "vel": F.l1_loss(vel, vel_gt),
         "forecast": F.l1_loss(out["forecast"][:, :-1].float(), batch["hands_next"][:, 1:]),
     }
-    total = W_ROT * parts["rot"] + W_ROOT * parts["root"] + W_POS * parts["pos"] + W_VEL * parts["vel"] + W_FORECAST * parts["forecast"]
+    total = w_rot * parts["rot"] + W_ROOT * parts["root"] + W_POS * parts["pos"] + W_VEL * parts["vel"] + W_FORECAST * parts["forecast"]
     return total, parts
 
 

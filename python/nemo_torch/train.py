@@ -22,7 +22,7 @@ from .augment import Augment
 from .avatarposer import WINDOW, AvatarPoser, avatarposer_input
 from .data import WindowSampler, load_prepared, validation_clips
 from .geometry import ForwardKinematics
-from .losses import avatarposer_loss, nemo_loss
+from .losses import W_ROT, avatarposer_loss, nemo_loss
 from .model import HmdNemo
 
 LOG_FIELDS = ["step", "elapsed_s", "lr", "loss", "rot", "root", "pos", "vel", "forecast", "val_loss"]
@@ -36,7 +36,7 @@ def to_device(batch: dict, device: str) -> dict:
     return {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
 
 
-def step_loss(name, model, batch, fk, fps, bf16, device):
+def step_loss(name, model, batch, fk, fps, bf16, device, w_rot=W_ROT):
     with torch.autocast(device_type=device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
         if name == "nemo":
             n_ht = batch["n_ht"]
@@ -47,7 +47,7 @@ def step_loss(name, model, batch, fk, fps, bf16, device):
                 if sub["features"].shape[0] == 0:
                     continue
                 out = model(sub["features"], sub["observed"])
-                parts_out.append((nemo_loss(out, sub, fk, fps), sub["features"].shape[0]))
+                parts_out.append((nemo_loss(out, sub, fk, fps, w_rot), sub["features"].shape[0]))
             total_n = sum(n for _, n in parts_out)
             loss = sum(l * n for (l, _), n in parts_out) / total_n
             parts = {k: sum(p[k].detach() * n for (_, p), n in parts_out) / total_n for k in parts_out[0][0][1]}
@@ -99,11 +99,11 @@ def plot(log_path: str, png_path: str, title: str):
 
 
 @torch.no_grad()
-def validate(name, model, val_batches, fk, fps, bf16, device) -> float:
+def validate(name, model, val_batches, fk, fps, bf16, device, w_rot=W_ROT) -> float:
     model.eval()
     total = 0.0
     for b in val_batches:
-        loss, _ = step_loss(name, model, to_device(b, device), fk, fps, bf16, device)
+        loss, _ = step_loss(name, model, to_device(b, device), fk, fps, bf16, device, w_rot)
         total += float(loss)
     model.train()
     return total / len(val_batches)
@@ -125,6 +125,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--mirror", type=float, default=0.0, help="probability of mirroring a training window left-right (augment.py)")
     ap.add_argument("--hand-dropout", type=float, default=0.0, help="probability of a new random visibility pattern per hand of an HT window (augment.py)")
+    ap.add_argument("--rot-weight", type=float, default=W_ROT,
+                    help=f"HMD-NeMo's weight on the L1 of local rotations (6D) in its loss (losses.py; default {W_ROT})")
     ap.add_argument("--init", help="start from these weights (a state_dict, e.g. weights/nemo.pt) when the run folder has no checkpoint")
     args = ap.parse_args(argv)
 
@@ -170,7 +172,7 @@ def main(argv=None):
         for g in opt.param_groups:
             g["lr"] = lr
         batch = to_device(sampler.batch(args.batch, args.ht_fraction, augment), args.device)
-        loss, parts = step_loss(args.model, model, batch, fk, data.fps, bf16, args.device)
+        loss, parts = step_loss(args.model, model, batch, fk, data.fps, bf16, args.device, args.rot_weight)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -179,7 +181,7 @@ def main(argv=None):
         elapsed += time.time() - t0
         val_loss = ""
         if step % args.val_every == 0 or step == args.steps:
-            val_loss = validate(args.model, model, val_batches, fk, data.fps, bf16, args.device)
+            val_loss = validate(args.model, model, val_batches, fk, data.fps, bf16, args.device, args.rot_weight)
             if val_loss < best:
                 best = val_loss
                 torch.save(model.state_dict(), os.path.join(args.out, "best.pt"))

@@ -259,12 +259,18 @@ def checkpoints():
     pt("deep_tuples.pt", torch_zip(b"\x80\x02)" + b"\x85" * 100000 + b"."), "data.pkl at byte 35", "nested")
     laughs = b"\x80\x02]q\x00" + b"".join(b"](h" + bytes([i]) + b"h" + bytes([i]) + b"eq" + bytes([i + 1])
                                           for i in range(64)) + b"."
-    pt("billion_laughs.pt", torch_zip(laughs), "data.pkl at byte", "copy more than")
+    pt("billion_laughs.pt", torch_zip(laughs), "data.pkl at byte", "nested more than 32")
     pt("unsupported_opcode_inst.pt", torch_zip(b"\x80\x02iposix\nsystem\n."), "unsupported pickle opcode")
     pt("truncated_pickle.pt", torch_zip(good[: len(good) // 2]), "data.pkl at byte", "truncated")
     pt("not_a_dict.pt", torch_zip(b"\x80\x02]."), "not a dict")
     pt("huge_shape.pt", torch_zip(state_dict([("w", tensor("0", [1 << 30, 1 << 30, 1 << 30], [0, 0, 1]))]),
                                   {"0": small}), "tensor 'w'")
+    pt("tensor_of_33_dims.pt", torch_zip(state_dict([("w", tensor("0", [1] * 33, [1] * 33))]), {"0": small}),
+       "data.pkl at byte", "a tensor of 33 dimensions")
+    zeros = struct.pack("<4096f", *[0.0] * 4096)
+    pt("storage_aliased_300_times.pt",
+       torch_zip(state_dict([(f"w{i:03}", tensor("0", [4096], [1])) for i in range(300)]), {"0": zeros}),
+       "tensor 'w0", "more than 4×")
     pt("shape_past_storage.pt", torch_zip(state_dict([("w", tensor("0", [1000, 1000], [1000, 1]))]), {"0": small}),
        "tensor 'w'", "holds 16 bytes")
     pt("non_contiguous.pt", torch_zip(state_dict([("w", tensor("0", [2, 2], [1, 2]))]), {"0": small}),

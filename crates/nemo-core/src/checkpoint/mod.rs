@@ -10,7 +10,9 @@ use std::path::Path;
 
 use crate::nn::WeightStore;
 
-pub use pickle::{MAX_PICKLE_DEPTH, MAX_PICKLE_RECALLED, PickleError, TensorRef, read_state_dict};
+pub use pickle::{
+    MAX_PICKLE_COPIED, MAX_PICKLE_DEPTH, MAX_STATE_DICT_TEXT, MAX_TENSOR_DIMS, PickleError, TensorRef, read_state_dict,
+};
 
 /// A checkpoint that could not be read.
 #[derive(Debug, thiserror::Error)]

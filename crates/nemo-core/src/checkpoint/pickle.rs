@@ -14,21 +14,34 @@
 //! BINSTRING, NONE, NEWTRUE, NEWFALSE.
 //!
 //! Bounded: values nest at most [`MAX_PICKLE_DEPTH`] deep (a state_dict needs 5; deeper is
-//! refused before the nesting could exhaust the stack in a recursive clone, comparison or
-//! drop), and memo stores and recalls — which copy a value — copy at most
-//! [`MAX_PICKLE_RECALLED`] values in all, so a "billion laughs" pickle that doubles a list
-//! through the memo at every step is refused instead of growing exponentially. Every other
-//! opcode adds at most one value, so memory is otherwise bounded by the pickle's length.
+//! refused before the nesting could exhaust the stack in a recursive drop), and memo stores
+//! and recalls share a value instead of copying it (every container and string is reference
+//! counted and knows its own depth), so each opcode costs O(1) beyond the bytes it reads, and
+//! a "billion laughs" pickle that doubles a list through the memo at every step builds a
+//! small graph, not 2^n values. What could still multiply work is bounded where it happens:
+//! a container changed after it was memoized is copied first (Python would mutate the shared
+//! object; a state_dict never relies on it), those copies count against
+//! [`MAX_PICKLE_COPIED`]; a tensor has at most [`MAX_TENSOR_DIMS`] dimensions; and the
+//! state_dict's names and storage keys, the only text copied out, total at most
+//! [`MAX_STATE_DICT_TEXT`] bytes. Memory is therefore bounded by a constant times the
+//! pickle's length plus those bounds.
 
 use std::collections::HashMap;
+use std::rc::Rc;
 
 /// The deepest nesting of tuples, lists and dicts accepted.
 pub const MAX_PICKLE_DEPTH: usize = 32;
 
-/// The most values memo stores and recalls may copy in all, strings counted per 32 bytes
-/// (`torch.save` memoizes every object, about 50 values per tensor: 1 M allows 20 k
-/// tensors, and bounds the copies to ~100 MB).
-pub const MAX_PICKLE_RECALLED: usize = 1 << 20;
+/// The most items copied in all when a shared list or dict is changed (copy on write).
+/// `torch.save` memoizes each dict while it is still empty, so a state_dict copies none.
+pub const MAX_PICKLE_COPIED: usize = 1 << 20;
+
+/// The most dimensions a tensor may have (PyTorch's own kernels stop at 25 for CUDA).
+pub const MAX_TENSOR_DIMS: usize = 32;
+
+/// The most bytes of tensor names and storage keys a state_dict may hold in all (16 MiB:
+/// 100 k tensors with 160-byte names).
+pub const MAX_STATE_DICT_TEXT: usize = 16 << 20;
 
 /// Globals the unpickler recognises, each given a fixed meaning; nothing else may appear.
 pub const ALLOWED_GLOBALS: [(&str, &str); 7] = [
@@ -78,20 +91,61 @@ pub struct TensorRef {
     pub stride: Vec<usize>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+/// A tensor inside the machine: its key shared, so recalling it copies nothing.
+#[derive(Debug)]
+struct SharedTensor {
+    storage_key: Rc<str>,
+    dtype: StorageDtype,
+    offset: usize,
+    size: Vec<usize>,
+    stride: Vec<usize>,
+}
+
+/// The items of a tuple, list or dict (a dict's as key, value, key, value, …) and the
+/// container's depth (1 + its deepest item's), kept up to date as items are added.
+#[derive(Debug, Clone, Default)]
+struct Items {
+    values: Vec<Value>,
+    depth: usize,
+}
+
+impl Items {
+    fn new(values: Vec<Value>) -> Self {
+        let depth = 1 + values.iter().map(Value::depth).max().unwrap_or(0);
+        Self { values, depth }
+    }
+}
+
+/// A value on the stack or in the memo. Cloning one is O(1): strings and containers are
+/// shared (`Rc`), never copied.
+#[derive(Debug, Clone)]
 enum Value {
     None,
-    Bool(bool),
+    /// A bool or a float: what a state_dict holds of them (`requires_grad`, metadata) is
+    /// never needed, only that they are there.
+    Bool,
     Int(i64),
-    Float(f64),
-    Str(String),
-    Tuple(Vec<Value>),
-    List(Vec<Value>),
-    Dict(Vec<(Value, Value)>),
-    Global(String, String),
-    Storage { dtype: StorageDtype, key: String },
-    Tensor(TensorRef),
+    Float,
+    Str(Rc<str>),
+    Tuple(Rc<Items>),
+    List(Rc<Items>),
+    Dict(Rc<Items>),
+    Global(Rc<str>, Rc<str>),
+    Storage {
+        dtype: StorageDtype,
+        key: Rc<str>,
+    },
+    Tensor(Rc<SharedTensor>),
     Mark,
+}
+
+impl Value {
+    fn depth(&self) -> usize {
+        match self {
+            Value::Tuple(items) | Value::List(items) | Value::Dict(items) => items.depth,
+            _ => 1,
+        }
+    }
 }
 
 /// Interpret `data.pkl`: the state_dict's (name, tensor) pairs in file order.
@@ -101,22 +155,51 @@ pub fn read_state_dict(bytes: &[u8]) -> Result<Vec<(String, TensorRef)>, PickleE
     let Value::Dict(items) = value else {
         return Err(m.err("the pickle is not a dict of tensors (a state_dict)".into()));
     };
+    let mut text = 0usize;
     items
-        .into_iter()
-        .map(|(k, v)| match (k, v) {
-            (Value::Str(name), Value::Tensor(t)) => Ok((name, t)),
-            (Value::Str(name), other) => Err(m.err(format!("entry '{name}' is not a tensor but {}", kind(&other)))),
-            (other, _) => Err(m.err(format!("a key is not a string but {}", kind(&other)))),
+        .values
+        .chunks_exact(2)
+        .map(|pair| match pair {
+            [Value::Str(name), Value::Tensor(t)] => {
+                text = text.saturating_add(name.len()).saturating_add(t.storage_key.len());
+                if text > MAX_STATE_DICT_TEXT {
+                    return Err(m.err(format!(
+                        "the state_dict's names and storage keys exceed {MAX_STATE_DICT_TEXT} bytes (at '{}')",
+                        truncated(name)
+                    )));
+                }
+                let tensor = TensorRef {
+                    storage_key: t.storage_key.to_string(),
+                    dtype: t.dtype,
+                    offset: t.offset,
+                    size: t.size.clone(),
+                    stride: t.stride.clone(),
+                };
+                Ok((name.to_string(), tensor))
+            }
+            [Value::Str(name), other] => {
+                Err(m.err(format!("entry '{}' is not a tensor but {}", truncated(name), kind(other))))
+            }
+            [other, _] => Err(m.err(format!("a key is not a string but {}", kind(other)))),
+            _ => Err(m.err("a dict entry without a value".into())),
         })
         .collect()
+}
+
+/// A name for an error message: at most 80 characters of it.
+fn truncated(name: &str) -> String {
+    match name.char_indices().nth(80) {
+        Some((at, _)) => format!("{}…", &name[..at]),
+        None => name.to_string(),
+    }
 }
 
 fn kind(v: &Value) -> &'static str {
     match v {
         Value::None => "None",
-        Value::Bool(_) => "a bool",
+        Value::Bool => "a bool",
         Value::Int(_) => "an int",
-        Value::Float(_) => "a float",
+        Value::Float => "a float",
         Value::Str(_) => "a string",
         Value::Tuple(_) => "a tuple",
         Value::List(_) => "a list",
@@ -133,29 +216,8 @@ struct Machine<'a> {
     pos: usize,
     stack: Vec<Value>,
     memo: HashMap<u32, Value>,
-    /// Values copied by memo stores and recalls so far (bounded by MAX_PICKLE_RECALLED).
+    /// Items copied so far by changes to shared containers (bounded by MAX_PICKLE_COPIED).
     copied: usize,
-}
-
-/// A value's size in values (itself and all it holds, a string or a tensor's dimensions
-/// counted by their length too: cloning them costs that much) and its depth (a scalar's
-/// is 1). Recursion is bounded: every value on the stack or in the memo is at most
-/// MAX_PICKLE_DEPTH deep (checked where containers are built, `Machine::nest`).
-fn extent(v: &Value) -> (usize, usize) {
-    let fold = |(n, d): (usize, usize), x: &Value| {
-        let (xn, xd) = extent(x);
-        (n.saturating_add(xn), d.max(xd + 1))
-    };
-    // One value per 32 bytes of text or 4 dimensions, beside the value itself.
-    let text = |t: &str| 1 + t.len() / 32;
-    match v {
-        Value::Tuple(items) | Value::List(items) => items.iter().fold((1, 1), fold),
-        Value::Dict(pairs) => pairs.iter().flat_map(|(k, v)| [k, v]).fold((1, 1), fold),
-        Value::Str(t) | Value::Storage { key: t, .. } => (text(t), 1),
-        Value::Global(m, n) => (text(m) + text(n), 1),
-        Value::Tensor(t) => (text(&t.storage_key) + (t.size.len() + t.stride.len()) / 4, 1),
-        Value::None | Value::Bool(_) | Value::Int(_) | Value::Float(_) | Value::Mark => (1, 1),
-    }
 }
 
 impl Machine<'_> {
@@ -163,25 +225,19 @@ impl Machine<'_> {
         PickleError { offset: self.pos, message }
     }
 
-    /// Refuse to put `items` into a container if that would nest deeper than the bound.
-    fn nest(&self, items: &[Value]) -> Result<(), PickleError> {
-        let deepest = items.iter().map(|v| extent(v).1).max().unwrap_or(0);
-        if deepest >= MAX_PICKLE_DEPTH {
+    /// Refuse a container of this depth if it nests deeper than the bound.
+    fn nest(&self, depth: usize) -> Result<(), PickleError> {
+        if depth > MAX_PICKLE_DEPTH {
             return Err(self.err(format!("structures nested more than {MAX_PICKLE_DEPTH} deep (a state_dict needs 5)")));
         }
         Ok(())
     }
 
-    /// Count a copy of `v` against the bound, then make it.
-    fn copy(&mut self, v: &Value) -> Result<Value, PickleError> {
-        self.copied = self.copied.saturating_add(extent(v).0);
-        if self.copied > MAX_PICKLE_RECALLED {
-            return Err(self.err(format!(
-                "memo stores and recalls copy more than {MAX_PICKLE_RECALLED} values (a state_dict needs a few per \
-                 tensor): refusing what would grow without bound"
-            )));
-        }
-        Ok(v.clone())
+    /// A new tuple of `values`, refused if too deep.
+    fn tuple(&self, values: Vec<Value>) -> Result<Value, PickleError> {
+        let items = Items::new(values);
+        self.nest(items.depth)?;
+        Ok(Value::Tuple(Rc::new(items)))
     }
 
     fn take(&mut self, n: usize) -> Result<&[u8], PickleError> {
@@ -204,7 +260,7 @@ impl Machine<'_> {
         Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     }
 
-    fn line(&mut self) -> Result<String, PickleError> {
+    fn line(&mut self) -> Result<Rc<str>, PickleError> {
         let start = self.pos;
         let end = self.bytes[start..]
             .iter()
@@ -212,12 +268,15 @@ impl Machine<'_> {
             .map(|i| start + i)
             .ok_or_else(|| self.err("unterminated line".into()))?;
         self.pos = end + 1;
-        String::from_utf8(self.bytes[start..end].to_vec()).map_err(|_| self.err("line is not UTF-8".into()))
+        std::str::from_utf8(&self.bytes[start..end]).map(Rc::from).map_err(|_| self.err("line is not UTF-8".into()))
     }
 
-    fn string(&mut self, n: usize) -> Result<String, PickleError> {
-        let b = self.take(n)?.to_vec();
-        String::from_utf8(b).map_err(|_| self.err("string is not UTF-8".into()))
+    fn string(&mut self, n: usize) -> Result<Value, PickleError> {
+        let b = self.take(n)?;
+        match std::str::from_utf8(b) {
+            Ok(s) => Ok(Value::Str(Rc::from(s))),
+            Err(_) => Err(self.err("string is not UTF-8".into())),
+        }
     }
 
     fn pop(&mut self) -> Result<Value, PickleError> {
@@ -228,20 +287,19 @@ impl Machine<'_> {
         let at = self
             .stack
             .iter()
-            .rposition(|v| *v == Value::Mark)
+            .rposition(|v| matches!(v, Value::Mark))
             .ok_or_else(|| self.err("no MARK on the stack".into()))?;
         let items = self.stack.split_off(at + 1);
         self.stack.pop();
         Ok(items)
     }
 
-    fn top(&mut self) -> Result<&mut Value, PickleError> {
-        let pos = self.pos;
-        self.stack.last_mut().ok_or(PickleError { offset: pos, message: "stack underflow".into() })
+    fn top(&self) -> Result<&Value, PickleError> {
+        self.stack.last().ok_or_else(|| self.err("stack underflow".into()))
     }
 
-    fn global(&self, module: String, name: String) -> Result<Value, PickleError> {
-        if ALLOWED_GLOBALS.iter().any(|(m, n)| *m == module && *n == name) {
+    fn global(&self, module: Rc<str>, name: Rc<str>) -> Result<Value, PickleError> {
+        if ALLOWED_GLOBALS.iter().any(|(m, n)| **m == *module && **n == *name) {
             Ok(Value::Global(module, name))
         } else {
             Err(self.err(format!(
@@ -306,22 +364,22 @@ impl Machine<'_> {
                         return Err(self.err("BUILD on something other than a dict or tensor".into()));
                     }
                 }
-                b'}' => self.stack.push(Value::Dict(Vec::new())),
-                b']' => self.stack.push(Value::List(Vec::new())),
-                b')' => self.stack.push(Value::Tuple(Vec::new())),
+                b'}' => self.stack.push(Value::Dict(Rc::new(Items::new(Vec::new())))),
+                b']' => self.stack.push(Value::List(Rc::new(Items::new(Vec::new())))),
+                b')' => self.stack.push(Value::Tuple(Rc::new(Items::new(Vec::new())))),
                 b't' => {
                     let items = self.pop_mark()?;
-                    self.nest(&items)?;
-                    self.stack.push(Value::Tuple(items));
+                    let t = self.tuple(items)?;
+                    self.stack.push(t);
                 }
                 0x85..=0x87 => {
                     let n = usize::from(op - 0x84);
                     if self.stack.len() < n {
                         return Err(self.err("stack underflow".into()));
                     }
-                    self.nest(&self.stack[self.stack.len() - n..])?;
                     let items = self.stack.split_off(self.stack.len() - n);
-                    self.stack.push(Value::Tuple(items));
+                    let t = self.tuple(items)?;
+                    self.stack.push(t);
                 }
                 b's' => {
                     let v = self.pop()?;
@@ -389,35 +447,28 @@ impl Machine<'_> {
                     self.stack.push(Value::Int(v));
                 }
                 b'G' => {
-                    let b = self.take(8)?;
-                    let v = f64::from_be_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
-                    self.stack.push(Value::Float(v));
+                    self.take(8)?;
+                    self.stack.push(Value::Float);
                 }
-                b'X' => {
+                b'X' | b'T' => {
                     let n = self.u32()? as usize;
                     let s = self.string(n)?;
-                    self.stack.push(Value::Str(s));
+                    self.stack.push(s);
                 }
                 0x8c | b'U' => {
                     let n = usize::from(self.u8()?);
                     let s = self.string(n)?;
-                    self.stack.push(Value::Str(s));
-                }
-                b'T' => {
-                    let n = self.u32()? as usize;
-                    let s = self.string(n)?;
-                    self.stack.push(Value::Str(s));
+                    self.stack.push(s);
                 }
                 0x8d => {
                     let b = self.take(8)?;
                     let n = u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
                     let n = usize::try_from(n).map_err(|_| self.err("string too long".into()))?;
                     let s = self.string(n)?;
-                    self.stack.push(Value::Str(s));
+                    self.stack.push(s);
                 }
                 b'N' => self.stack.push(Value::None),
-                0x88 => self.stack.push(Value::Bool(true)),
-                0x89 => self.stack.push(Value::Bool(false)),
+                0x88 | 0x89 => self.stack.push(Value::Bool),
                 other => {
                     self.pos -= 1;
                     return Err(self.err(format!(
@@ -429,19 +480,50 @@ impl Machine<'_> {
         }
     }
 
+    /// Store the top of the stack in the memo: shared, not copied.
     fn memoize(&mut self, k: u32) -> Result<(), PickleError> {
-        let top = self.stack.pop().ok_or_else(|| self.err("memoize on an empty stack".into()))?;
-        let v = self.copy(&top);
-        self.stack.push(top);
-        self.memo.insert(k, v?);
+        let top = self.top().map_err(|_| self.err("memoize on an empty stack".into()))?.clone();
+        self.memo.insert(k, top);
         Ok(())
     }
 
+    /// Push a memoized value: shared, not copied.
     fn recall(&mut self, k: u32) -> Result<(), PickleError> {
-        let stored = self.memo.remove(&k).ok_or_else(|| self.err(format!("memo {k} was never stored")))?;
-        let v = self.copy(&stored);
-        self.memo.insert(k, stored);
-        self.stack.push(v?);
+        let v = self.memo.get(&k).ok_or_else(|| self.err(format!("memo {k} was never stored")))?.clone();
+        self.stack.push(v);
+        Ok(())
+    }
+
+    /// The container on top of the stack, for adding `items` to it: the container's
+    /// items, copied first if the memo or another container shares them (counted against
+    /// the bound), its depth updated and checked.
+    fn extend_top(&mut self, items: Vec<Value>, what: &str, dict: bool) -> Result<(), PickleError> {
+        let depth = 1 + items.iter().map(Value::depth).max().unwrap_or(0);
+        self.nest(depth)?;
+        let pos = self.pos;
+        let refused = |message: String| PickleError { offset: pos, message };
+        let container = match self.stack.last_mut() {
+            Some(Value::Dict(c)) if dict => c,
+            Some(Value::List(c)) if !dict => c,
+            Some(_) => {
+                return Err(refused(format!(
+                    "{what} on something other than a {}",
+                    if dict { "dict" } else { "list" }
+                )));
+            }
+            None => return Err(refused("stack underflow".into())),
+        };
+        if Rc::get_mut(container).is_none() {
+            self.copied = self.copied.saturating_add(container.values.len());
+            if self.copied > MAX_PICKLE_COPIED {
+                return Err(refused(format!(
+                    "changing shared containers copies more than {MAX_PICKLE_COPIED} items (a state_dict copies none)"
+                )));
+            }
+        }
+        let c = Rc::make_mut(container);
+        c.depth = c.depth.max(depth);
+        c.values.extend(items);
         Ok(())
     }
 
@@ -449,41 +531,26 @@ impl Machine<'_> {
         if items.len() % 2 != 0 {
             return Err(self.err("odd number of items for a dict".into()));
         }
-        self.nest(&items)?;
-        let pos = self.pos;
-        let Value::Dict(d) = self.top()? else {
-            return Err(PickleError { offset: pos, message: "SETITEM(S) on something other than a dict".into() });
-        };
-        let mut it = items.into_iter();
-        while let (Some(k), Some(v)) = (it.next(), it.next()) {
-            d.push((k, v));
-        }
-        Ok(())
+        self.extend_top(items, "SETITEM(S)", true)
     }
 
     fn list_extend(&mut self, items: Vec<Value>) -> Result<(), PickleError> {
-        self.nest(&items)?;
-        let pos = self.pos;
-        let Value::List(l) = self.top()? else {
-            return Err(PickleError { offset: pos, message: "APPEND(S) on something other than a list".into() });
-        };
-        l.extend(items);
-        Ok(())
+        self.extend_top(items, "APPEND(S)", false)
     }
 
     fn persistent(&self, pid: Value) -> Result<Value, PickleError> {
         let Value::Tuple(items) = pid else {
             return Err(self.err("persistent id is not a tuple".into()));
         };
-        match items.as_slice() {
+        match items.values.as_slice() {
             [
                 Value::Str(tag),
                 Value::Global(module, name),
                 Value::Str(key),
                 Value::Str(_location),
                 Value::Int(_numel),
-            ] if tag == "storage" => {
-                let dtype = match (module.as_str(), name.as_str()) {
+            ] if &**tag == "storage" => {
+                let dtype = match (&**module, &**name) {
                     ("torch", "FloatStorage") => StorageDtype::F32,
                     ("torch", "BFloat16Storage") => StorageDtype::Bf16,
                     ("torch", "HalfStorage") => StorageDtype::F16,
@@ -493,7 +560,7 @@ impl Machine<'_> {
                         return Err(self.err(format!("storage type '{module}.{name}' is not supported")));
                     }
                 };
-                Ok(Value::Storage { dtype, key: key.clone() })
+                Ok(Value::Storage { dtype, key: Rc::clone(key) })
             }
             _ => Err(self.err("persistent id is not ('storage', type, key, location, numel)".into())),
         }
@@ -506,18 +573,27 @@ impl Machine<'_> {
         let Value::Tuple(args) = args else {
             return Err(self.err("REDUCE arguments are not a tuple".into()));
         };
-        match (module.as_str(), name.as_str()) {
-            ("collections", "OrderedDict") if args.is_empty() => Ok(Value::Dict(Vec::new())),
+        match (&*module, &*name) {
+            ("collections", "OrderedDict") if args.values.is_empty() => {
+                Ok(Value::Dict(Rc::new(Items::new(Vec::new()))))
+            }
             ("torch._utils", "_rebuild_tensor_v2") => {
                 let [Value::Storage { dtype, key }, Value::Int(offset), Value::Tuple(size), Value::Tuple(stride), ..] =
-                    args.as_slice()
+                    args.values.as_slice()
                 else {
                     return Err(
                         self.err("_rebuild_tensor_v2 arguments are not (storage, offset, size, stride, …)".into())
                     );
                 };
-                let dims = |t: &[Value]| -> Result<Vec<usize>, PickleError> {
-                    t.iter()
+                let dims = |t: &Items| -> Result<Vec<usize>, PickleError> {
+                    if t.values.len() > MAX_TENSOR_DIMS {
+                        return Err(self.err(format!(
+                            "a tensor of {} dimensions (at most {MAX_TENSOR_DIMS} are accepted)",
+                            t.values.len()
+                        )));
+                    }
+                    t.values
+                        .iter()
                         .map(|v| match v {
                             Value::Int(i) if *i >= 0 => Ok(*i as usize),
                             _ => Err(self.err("a tensor size or stride is not a non-negative int".into())),
@@ -525,13 +601,13 @@ impl Machine<'_> {
                         .collect()
                 };
                 let offset = usize::try_from(*offset).map_err(|_| self.err("negative storage offset".into()))?;
-                Ok(Value::Tensor(TensorRef {
-                    storage_key: key.clone(),
+                Ok(Value::Tensor(Rc::new(SharedTensor {
+                    storage_key: Rc::clone(key),
                     dtype: *dtype,
                     offset,
                     size: dims(size)?,
                     stride: dims(stride)?,
-                }))
+                })))
             }
             (m, n) => Err(self.err(format!("refusing to call '{m}.{n}' with these arguments"))),
         }
@@ -562,36 +638,94 @@ mod tests {
         assert!(e.message.contains("nested more than"), "{e}");
     }
 
-    #[test]
-    fn a_billion_laughs_through_the_memo_is_refused() {
-        // l = []; then 64 times: l = [l, l] via memo recalls: 2^64 values, were it allowed.
-        let mut pickle = vec![0x80, 2, b']', b'q', 0];
-        for i in 0..64u8 {
-            pickle.extend([b']', b'(', b'h', i, b'h', i, b'e', b'q', i + 1]);
-        }
-        pickle.push(b'.');
-        let e = read_state_dict(&pickle).expect_err("exponential");
-        assert!(e.message.contains("copy more than"), "{e}");
-        // Refused early: within about log2 of the bound's steps (each step is 9 bytes).
-        assert!(e.offset < 5 + 9 * 25, "{e}");
+    /// A pickled `_rebuild_tensor_v2(FloatStorage '0', 0, (2,), (1,), False)`.
+    fn tensor_pickle() -> Vec<u8> {
+        let mut p = b"ctorch._utils\n_rebuild_tensor_v2\n((".to_vec();
+        p.extend(b"X\x07\x00\x00\x00storagectorch\nFloatStorage\nX\x01\x00\x00\x000X\x03\x00\x00\x00cpuK\x02tQ");
+        p.extend(b"K\x00K\x02\x85K\x01\x85\x89tR");
+        p
     }
 
     #[test]
-    fn recalling_a_long_string_is_charged_by_its_length() {
-        // A 64 KB string memoized once, then recalled 100 k times: 6.4 GB of copies were the
-        // strings counted as one value each.
-        let mut pickle = vec![0x80, 2, b'('];
-        pickle.push(b'X');
+    fn a_state_dict_of_one_tensor_reads() {
+        let mut pickle = vec![0x80, 2, b'}', b'q', 0, b'X', 1, 0, 0, 0, b'w'];
+        pickle.extend(tensor_pickle());
+        pickle.extend([b's', b'.']);
+        let dict = read_state_dict(&pickle).expect("a state_dict");
+        assert_eq!(dict.len(), 1);
+        let (name, t) = &dict[0];
+        assert_eq!((name.as_str(), t.storage_key.as_str(), t.dtype), ("w", "0", StorageDtype::F32));
+        assert_eq!((t.offset, t.size.as_slice(), t.stride.as_slice()), (0, &[2][..], &[1][..]));
+    }
+
+    #[test]
+    fn a_billion_laughs_through_the_memo_is_shared_not_copied() {
+        // l = []; then n times: l = [l, l] via memo recalls: 2^n values, were they copied.
+        let laughs = |n: u8| {
+            let mut pickle = vec![0x80, 2, b']', b'q', 0];
+            for i in 0..n {
+                pickle.extend([b']', b'(', b'h', i, b'h', i, b'e', b'q', i + 1]);
+            }
+            pickle.push(b'.');
+            pickle
+        };
+        // 30 levels stay within the depth bound: 2^30 values logically, 31 lists in memory,
+        // read to the end and refused for what they are.
+        let pickle = laughs(30);
+        let e = read_state_dict(&pickle).expect_err("not a state_dict");
+        assert!(e.message.contains("not a dict of tensors"), "{e}");
+        assert_eq!(e.offset, pickle.len(), "read to the end");
+        // 64 levels: refused at the first list past the depth bound.
+        let e = read_state_dict(&laughs(64)).expect_err("too deep");
+        assert!(e.message.contains("nested more than 32"), "{e}");
+        assert!(e.offset < 5 + 9 * 32, "{e}");
+    }
+
+    #[test]
+    fn changing_a_shared_list_over_and_over_is_bounded() {
+        // A list of 1000 items in the memo; then, again and again, recall it, append one
+        // item and memoize the result: each append copies the shared list first.
+        let mut pickle = vec![0x80, 2, b']', b'('];
+        pickle.extend([b'K', 0].repeat(1000));
+        pickle.extend([b'e', b'q', 0]);
+        pickle.extend([b'h', 0, b'K', 1, b'a', b'q', 0].repeat(10_000));
+        pickle.push(b'.');
+        let e = read_state_dict(&pickle).expect_err("bounded");
+        assert!(e.message.contains(&format!("copies more than {MAX_PICKLE_COPIED} items")), "{e}");
+        // About a thousand rounds of a thousand copies each, not ten thousand.
+        assert!(e.offset < 2006 + 7 * 1100, "{e}");
+    }
+
+    #[test]
+    fn a_state_dict_with_too_much_text_is_refused() {
+        // One 64 KB name memoized, then 1000 entries recalling it: 64 MB of names to copy out.
+        let mut pickle = vec![0x80, 2, b'}', b'(', b'X'];
         pickle.extend(65_536u32.to_le_bytes());
         pickle.extend(std::iter::repeat_n(b'a', 65_536));
         pickle.extend([b'q', 0]);
-        for _ in 0..100_000 {
-            pickle.extend([b'h', 0]);
-        }
-        pickle.extend([b'l', b'.']);
+        pickle.extend(tensor_pickle());
+        pickle.extend([b'q', 1]);
+        pickle.extend([b'h', 0, b'h', 1].repeat(999));
+        pickle.extend([b'u', b'.']);
         let e = read_state_dict(&pickle).expect_err("bounded");
-        assert!(e.message.contains("copy more than"), "{e}");
-        assert!(e.offset < 70_000, "refused after about 500 recalls, not 100 k: {e}");
+        assert!(e.message.contains(&format!("exceed {MAX_STATE_DICT_TEXT} bytes")), "{e}");
+        assert!(e.message.contains(&format!("at '{}…'", "a".repeat(80))), "{e}");
+    }
+
+    #[test]
+    fn a_tensor_of_too_many_dimensions_is_refused() {
+        let mut pickle = vec![0x80, 2, b'}', b'X', 1, 0, 0, 0, b'w'];
+        let mut t = tensor_pickle();
+        // size (2,) → 33 dimensions of 1.
+        let at = t.windows(4).position(|w| w == b"K\x02\x85K").expect("the size tuple");
+        let mut dims = vec![b'('];
+        dims.extend([b'K', 1].repeat(MAX_TENSOR_DIMS + 1));
+        dims.push(b't');
+        t.splice(at..at + 3, dims);
+        pickle.extend(t);
+        pickle.extend([b's', b'.']);
+        let e = read_state_dict(&pickle).expect_err("too many dimensions");
+        assert!(e.message.contains("a tensor of 33 dimensions"), "{e}");
     }
 
     #[test]

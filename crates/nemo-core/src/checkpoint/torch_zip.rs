@@ -43,6 +43,11 @@ pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor
     let refs = read_state_dict(&pickle).map_err(|e| torch(e.to_string()))?;
     let mut storages: BTreeMap<String, Vec<u8>> = BTreeMap::new();
     let mut out = BTreeMap::new();
+    // Tensors may share a storage (tied weights), so their sum is not bounded by the file:
+    // a small file could name one big storage a hundred thousand times. Decoded to f32, they
+    // may take at most 4× the file (half-precision weights, each used twice).
+    let budget = bytes.len().saturating_mul(4);
+    let mut decoded = 0usize;
     for (name, r) in refs {
         let err = |why: String| CheckpointError::Tensor { path: origin.to_string(), name: name.clone(), why };
         if !storages.contains_key(&r.storage_key) {
@@ -71,6 +76,14 @@ pub(super) fn read(bytes: &[u8], origin: &str) -> Result<BTreeMap<String, Tensor
         let bytes = storage.get(start..end).ok_or_else(|| {
             err(format!("storage '{}' holds {} bytes, the tensor needs {start}..{end}", r.storage_key, storage.len()))
         })?;
+        decoded = decoded.saturating_add(numel.saturating_mul(4));
+        if decoded > budget {
+            return Err(err(format!(
+                "the tensors so far take {decoded} bytes as f32, more than 4× the checkpoint's {} bytes: \
+                 they alias their storages more than any model does",
+                bytes.len()
+            )));
+        }
         let values: Vec<f32> = match r.dtype {
             StorageDtype::F32 => decode::f32_le(bytes),
             StorageDtype::Bf16 => decode::bf16_le(bytes),

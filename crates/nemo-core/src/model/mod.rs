@@ -1,12 +1,13 @@
 //! HMD-NeMo in Rust: the network (`network.rs`), loaded from the PyTorch checkpoint; the
 //! streaming session engines call once per frame (`session.rs`); many avatars at once
-//! (`batch.rs`); and what both share, each stream's signal side and network side
+//! (`batch.rs`); a session's signal side alone (`signal.rs`); and what they share, each stream's signal side and network side
 //! (`engine.rs`).
 
 mod batch;
 mod engine;
 mod network;
 mod session;
+mod signal;
 
 pub use batch::{BatchSizeError, SessionBatch};
 pub use engine::{FaultCounts, MAX_HEAD_STEP_M, MAX_HELD_FRAMES};
@@ -15,6 +16,7 @@ pub use session::{
     BodyPose, HEIGHT_ESTIMATE_FRAMES, MAX_STREAM_GAP_S, MAX_THREADS, Session, SettingError, USER_HEIGHT_RANGE_M,
     UserHeight, body_pose_from_output, is_finite, rest_pose, run_log,
 };
+pub use signal::{SessionSignal, SignalFrame};
 
 /// Architecture constants (the Python model's `model.py`).
 pub const INPUTS: usize = 5;

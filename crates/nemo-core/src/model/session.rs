@@ -4,7 +4,8 @@
 
 use glam::{Quat, Vec3};
 
-use super::engine::{Engine, FaultCounts, Stream};
+use super::engine::{Engine, FaultCounts};
+use super::signal::{SessionSignal, SignalFrame};
 use super::{HmdNemo, NetworkOutput, OUTPUT, Trace};
 use crate::fk::forward_kinematics;
 use crate::headset::{HmdFrame, Pose6};
@@ -79,14 +80,13 @@ impl UserHeight {
     }
 }
 
-/// One avatar's stream.
+/// One avatar's stream: its signal side ([`SessionSignal`]: the fault and time policies,
+/// the encoder) and the network.
 #[derive(Debug, Clone)]
 pub struct Session<'m> {
     engine: Engine<'m>,
-    stream: Stream,
+    signal: SessionSignal,
     pose: BodyPose,
-    /// The time of the last frame `step_at` took.
-    last_time_s: Option<f64>,
 }
 
 impl<'m> Session<'m> {
@@ -96,8 +96,8 @@ impl<'m> Session<'m> {
 
     /// A session on a given kernel path (tests compare paths; engines use `new`).
     pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
-        let stream = Stream::new();
-        Self { engine: Engine::new(model, path, 1), pose: rest_pose(&stream.skeleton), stream, last_time_s: None }
+        let signal = SessionSignal::new();
+        Self { engine: Engine::new(model, path, 1), pose: rest_pose(signal.skeleton()), signal }
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
@@ -110,24 +110,23 @@ impl<'m> Session<'m> {
     /// Set the user's height (takes effect at once; `reset` keeps it). A given height outside
     /// [`USER_HEIGHT_RANGE_M`] is an error and changes nothing.
     pub fn set_user_height(&mut self, height: UserHeight) -> Result<(), SettingError> {
-        self.stream.set_user_height(height.checked()?);
-        Ok(())
+        self.signal.set_user_height(height)
     }
 
     /// What the fault policy has done so far (held frames, dropped hands, skips, restarts).
     pub fn faults(&self) -> FaultCounts {
-        self.stream.faults
+        self.signal.faults()
     }
 
     /// The scale in use: user height / 1.745 m.
     pub fn user_scale(&self) -> f32 {
-        self.stream.scale
+        self.signal.user_scale()
     }
 
     /// The skeleton the body is posed on (NeMo-22 scaled to the user): what a refinement of
     /// the body onto the headset must run its forward kinematics on.
     pub fn skeleton(&self) -> &Skeleton {
-        &self.stream.skeleton
+        self.signal.skeleton()
     }
 
     /// The body of the last step (the rest pose before the first).
@@ -137,14 +136,7 @@ impl<'m> Session<'m> {
 
     /// Start a new stream (a new user, a teleport): forget the past.
     pub fn reset(&mut self) {
-        self.stream.reset();
-        self.engine.state.reset(0);
-        self.last_time_s = None;
-    }
-
-    /// A fault restart: the motion is forgotten, the user (height) and the clock are not.
-    fn restart(&mut self) {
-        self.stream.restart();
+        self.signal.reset();
         self.engine.state.reset(0);
     }
 
@@ -155,20 +147,8 @@ impl<'m> Session<'m> {
     /// restarts the stream; an output that is not finite keeps the previous body and restarts.
     /// Good frames give exactly the bits they always did.
     pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
-        let admitted = self.stream.admit(frame);
-        if admitted.restart {
-            self.restart();
-        }
-        let (encoded, heading) = self.stream.encode(&admitted.frame);
-        self.engine.run(&[encoded.features], &[encoded.observed], None);
-        let pose = body_pose_from_output(&self.engine.outputs[0], &heading, &self.stream.skeleton, self.stream.scale);
-        if is_finite(&pose) {
-            self.pose = pose;
-        } else {
-            self.stream.faults.restarts += 1;
-            self.restart();
-        }
-        &self.pose
+        let signal = self.signal.step(frame);
+        self.run(&signal)
     }
 
     /// One frame recorded at `time_s` (any clock, seconds): `step` with the time faults
@@ -177,23 +157,27 @@ impl<'m> Session<'m> {
     /// than [`MAX_STREAM_GAP_S`] restarts the stream first. Frames should still come at about
     /// 60 Hz (the network's rate; resample slower or faster sources).
     pub fn step_at(&mut self, time_s: f64, frame: &HmdFrame) -> &BodyPose {
-        match self.last_time_s {
-            _ if !time_s.is_finite() => {
-                self.stream.faults.skipped_frames += 1;
-                return &self.pose;
-            }
-            Some(last) if time_s <= last => {
-                self.stream.faults.skipped_frames += 1;
-                return &self.pose;
-            }
-            Some(last) if time_s - last > MAX_STREAM_GAP_S => {
-                self.stream.faults.restarts += 1;
-                self.restart();
-            }
-            _ => {}
+        match self.signal.step_at(time_s, frame) {
+            Some(signal) => self.run(&signal),
+            None => &self.pose,
         }
-        self.last_time_s = Some(time_s);
-        self.step(frame)
+    }
+
+    /// The network on one admitted frame.
+    fn run(&mut self, signal: &SignalFrame) -> &BodyPose {
+        if signal.restart {
+            self.engine.state.reset(0);
+        }
+        self.engine.run(&[signal.features], &[signal.observed], None);
+        let skeleton = self.signal.skeleton();
+        let pose = body_pose_from_output(&self.engine.outputs[0], &signal.heading, skeleton, self.signal.user_scale());
+        if is_finite(&pose) {
+            self.pose = pose;
+        } else {
+            self.signal.restart_after_bad_output();
+            self.engine.state.reset(0);
+        }
+        &self.pose
     }
 
     /// One frame from already-encoded features (what `nemo prepare` writes), with its
