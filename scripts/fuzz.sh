@@ -21,10 +21,11 @@ python=python3
 mkdir -p fuzz/logs
 cd fuzz
 # -rss_limit_mb: the bound every reader promises (a reader that allocates past it is a finding);
-# -timeout: a hang is an input that takes over 10 s.
+# -timeout: a hang is an input that takes over 10 s. -a keeps debug assertions and overflow checks
+# on in the optimised build (cargo-fuzz turns them off with -O unless asked).
 # NEMO_FUZZ_SANITIZER=none trades AddressSanitizer for more executions per second: the readers
 # are safe Rust (bounds and overflow checks stay on); the SIMD kernels' unsafe code wants ASan.
-nice -n 19 cargo +nightly fuzz run -O -s "${NEMO_FUZZ_SANITIZER:-address}" "$target" "corpus/$target" -- \
+nice -n 19 cargo +nightly fuzz run -O -a -s "${NEMO_FUZZ_SANITIZER:-address}" "$target" "corpus/$target" -- \
   -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
   2>&1 | tee "logs/$target.last" | grep -E '^#[0-9]+.*(INITED|DONE|pulse)|stat::|ERROR|panicked' || true
 { echo "== $(date -u +%FT%TZ) $target ${seconds}s sanitizer=${NEMO_FUZZ_SANITIZER:-address}"; grep -E 'INITED|DONE|stat::|ERROR|SUMMARY|panicked' "logs/$target.last" | tail -20; } >> "logs/$target.log"
