@@ -103,7 +103,7 @@ struct SharedTensor {
 
 /// The items of a tuple, list or dict (a dict's as key, value, key, value, …) and the
 /// container's depth (1 + its deepest item's), kept up to date as items are added.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct Items {
     values: Vec<Value>,
     depth: usize,
@@ -111,9 +111,13 @@ struct Items {
 
 impl Items {
     fn new(values: Vec<Value>) -> Self {
-        let depth = 1 + values.iter().map(Value::depth).max().unwrap_or(0);
-        Self { values, depth }
+        Self { depth: container_depth(&values), values }
     }
+}
+
+/// The depth of a container holding `values`: 1 + the deepest value's (a scalar's is 1).
+fn container_depth(values: &[Value]) -> usize {
+    1 + values.iter().map(Value::depth).max().unwrap_or(0)
 }
 
 /// A value on the stack or in the memo. Cloning one is O(1): strings and containers are
@@ -498,7 +502,7 @@ impl Machine<'_> {
     /// items, copied first if the memo or another container shares them (counted against
     /// the bound), its depth updated and checked.
     fn extend_top(&mut self, items: Vec<Value>, what: &str, dict: bool) -> Result<(), PickleError> {
-        let depth = 1 + items.iter().map(Value::depth).max().unwrap_or(0);
+        let depth = container_depth(&items);
         self.nest(depth)?;
         let pos = self.pos;
         let refused = |message: String| PickleError { offset: pos, message };

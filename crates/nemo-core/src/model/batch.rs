@@ -141,13 +141,9 @@ impl<'m> SessionBatch<'m> {
         )| {
             // The session's input policy (unusable hands untracked, an unusable head held, a
             // restart after a teleport or a long hold: the network state in `restart_states`).
-            let admitted = stream.admit(frame);
-            if admitted.restart {
-                stream.restart();
-                stream.restart_pending = true;
-            }
-            let (e, h) = stream.encode(&admitted.frame);
-            (*encoded, *observed, *heading) = (e.features, e.observed, h);
+            let s = stream.signal(frame);
+            stream.restart_pending |= s.restart;
+            (*encoded, *observed, *heading) = (s.features, s.observed, s.heading);
         };
         let pose = |(((pose, out), heading), stream): (((&mut BodyPose, &NetworkOutput), &Pose6), &Stream)| {
             // Never a NaN body: a non-finite output keeps the stream's previous body.

@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use super::network::{BatchState, Scratch};
 use super::session::{HEIGHT_ESTIMATE_FRAMES, MAX_THREADS, SettingError, UserHeight};
+use super::signal::SignalFrame;
 use super::{HmdNemo, NetworkOutput, Trace};
 use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder, checked_frame};
 use crate::skeleton::Skeleton;
@@ -53,10 +54,10 @@ pub struct FaultCounts {
 }
 
 /// What [`Stream::admit`] decided for a frame.
-pub(crate) struct Admitted {
-    pub(crate) frame: HmdFrame,
+struct Admitted {
+    frame: HmdFrame,
     /// Forget the stream's past before encoding it.
-    pub(crate) restart: bool,
+    restart: bool,
 }
 
 impl Stream {
@@ -80,7 +81,7 @@ impl Stream {
     /// hands count as untracked; an unusable head holds the last good frame (or, before any,
     /// a neutral standing headset); after more than MAX_HELD_FRAMES held frames, or a head
     /// step over MAX_HEAD_STEP_M, the stream restarts. Good frames pass bit for bit.
-    pub(crate) fn admit(&mut self, frame: &HmdFrame) -> Admitted {
+    fn admit(&mut self, frame: &HmdFrame) -> Admitted {
         match checked_frame(frame) {
             Ok(good) => {
                 let dropped = u64::from(frame.left_hand.is_some() && good.left_hand.is_none())
@@ -109,6 +110,18 @@ impl Stream {
                 Admitted { frame: self.last_good.unwrap_or_else(standing), restart: false }
             }
         }
+    }
+
+    /// One frame through the fault policy and the encoder, as `Session` and `SessionBatch`
+    /// both run it: what the network is given, and whether its state must restart first (this
+    /// side has restarted already).
+    pub(crate) fn signal(&mut self, frame: &HmdFrame) -> SignalFrame {
+        let admitted = self.admit(frame);
+        if admitted.restart {
+            self.restart();
+        }
+        let (encoded, heading) = self.encode(&admitted.frame);
+        SignalFrame { features: encoded.features, observed: encoded.observed, heading, restart: admitted.restart }
     }
 
     pub(crate) fn set_user_height(&mut self, height: UserHeight) {
@@ -142,7 +155,7 @@ impl Stream {
 
     /// The frame onto the canonical body, encoded; and the heading frame (scaled back to
     /// the user) to pose the output in.
-    pub(crate) fn encode(&mut self, frame: &HmdFrame) -> (EncodedFrame, Pose6) {
+    fn encode(&mut self, frame: &HmdFrame) -> (EncodedFrame, Pose6) {
         if self.height == UserHeight::Estimate && self.estimate_frames < HEIGHT_ESTIMATE_FRAMES {
             let eyes = self.neutral.rest_positions_m()[crate::skeleton::joint::HEAD].y
                 + crate::headset::EYES_FROM_HEAD_JOINT_M.y;

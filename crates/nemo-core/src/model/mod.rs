@@ -1,7 +1,7 @@
 //! HMD-NeMo in Rust: the network (`network.rs`), loaded from the PyTorch checkpoint; the
 //! streaming session engines call once per frame (`session.rs`); many avatars at once
-//! (`batch.rs`); a session's signal side alone (`signal.rs`); and what they share, each stream's signal side and network side
-//! (`engine.rs`).
+//! (`batch.rs`); a session's signal side alone (`signal.rs`); and what they share, each
+//! stream's signal side and network side (`engine.rs`).
 
 mod batch;
 mod engine;

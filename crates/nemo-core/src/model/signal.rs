@@ -80,7 +80,7 @@ impl SessionSignal {
     /// good frame (restarting after [`super::MAX_HELD_FRAMES`] of them), a head step over
     /// [`super::MAX_HEAD_STEP_M`] restarts. Good frames are encoded bit for bit as always.
     pub fn step(&mut self, frame: &HmdFrame) -> SignalFrame {
-        self.admit(frame, false)
+        self.stream.signal(frame)
     }
 
     /// One frame recorded at `time_s` (any clock, seconds): `None` for a frame skipped
@@ -105,20 +105,8 @@ impl SessionSignal {
             _ => {}
         }
         self.last_time_s = Some(time_s);
-        Some(self.admit(frame, restart))
-    }
-
-    fn admit(&mut self, frame: &HmdFrame, restart: bool) -> SignalFrame {
-        let admitted = self.stream.admit(frame);
-        if admitted.restart {
-            self.stream.restart();
-        }
-        let (encoded, heading) = self.stream.encode(&admitted.frame);
-        SignalFrame {
-            features: encoded.features,
-            observed: encoded.observed,
-            heading,
-            restart: restart || admitted.restart,
-        }
+        let mut signal = self.stream.signal(frame);
+        signal.restart |= restart;
+        Some(signal)
     }
 }
