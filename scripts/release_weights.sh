@@ -2,15 +2,36 @@
 # After training: export the best checkpoints as the shipped weights, regenerate the golden
 # fixtures from them, evaluate both models on the test split (MC and HT) into weights/metrics/,
 # and keep the training curves beside the weights.
-# Usage: scripts/release_weights.sh [THREADS]
+# Usage: scripts/release_weights.sh [--version nemo-vN --date YYYY-MM-DD] [THREADS]
+# With --version the release is named: nemo.safetensors carries version, date and the commit it
+# is made on in its metadata (nemo_torch.export), the runs are read from runs/nemo-vN/ and
+# runs/avatarposer-vN/ (as weights/training/vN.sh writes them) and the curves are kept as
+# weights/training/nemo-vN-* and avatarposer-vN-*. Without it: runs/nemo/, runs/avatarposer/,
+# weights/training/nemo-* (unversioned: name the files before committing them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-threads=${1:-2}
+threads=2 version= date=
+while (($#)); do
+  case $1 in
+    --version) version=$2; shift 2 ;;
+    --date) date=$2; shift 2 ;;
+    *) threads=$1; shift ;;
+  esac
+done
 export PYTHONPATH=python
 py=.venv/bin/python
+named=() suffix=
+if [[ -n $version ]]; then
+  [[ $version == nemo-v* ]] || { echo "--version: nemo-vN, got $version" >&2; exit 2; }
+  [[ -n $date ]] || { echo "--version needs --date YYYY-MM-DD" >&2; exit 2; }
+  named=(--version "$version" --date "$date" --commit-base "$(git rev-parse --short HEAD)")
+  suffix=-${version#nemo-}
+elif [[ -n $date ]]; then
+  echo "--date needs --version" >&2; exit 2
+fi
 ap=()
-[[ -f runs/avatarposer/best.pt ]] && ap=(--avatarposer runs/avatarposer/best.pt)
-$py -m nemo_torch.export --nemo runs/nemo/best.pt "${ap[@]}" --out weights
+[[ -f runs/avatarposer$suffix/best.pt ]] && ap=(--avatarposer "runs/avatarposer$suffix/best.pt")
+$py -m nemo_torch.export --nemo "runs/nemo$suffix/best.pt" "${ap[@]}" "${named[@]}" --out weights
 $py -m nemo_torch.golden --weights weights/nemo.pt --prepared .cache/train.safetensors --out tests/golden
 mkdir -p weights/metrics weights/training
 [[ -f .cache/test.safetensors ]] || ./target/release/nemo prepare --data .cache/motion --split test --out .cache/test.safetensors
@@ -19,6 +40,7 @@ for model in nemo avatarposer; do
   for scenario in mc ht; do
     $py -m nemo_torch.eval --prepared .cache/test.safetensors --weights "weights/$model.pt" --scenario "$scenario" --threads "$threads" --json "weights/metrics/$model-$scenario.json"
   done
-  cp "runs/$model/log.csv" "weights/training/$model-log.csv"
-  cp "runs/$model/curves.png" "weights/training/$model-curves.png"
+  [[ -f runs/$model$suffix/log.csv ]] || continue
+  cp "runs/$model$suffix/log.csv" "weights/training/$model$suffix-log.csv"
+  cp "runs/$model$suffix/curves.png" "weights/training/$model$suffix-curves.png"
 done

@@ -2,12 +2,16 @@
 
     python -m nemo_torch.forecast_curve --prepared test.safetensors --weights weights/nemo.pt weights/avatarposer.pt \
         --png weights/training/hidden-hand-error.png [--json OUT] [--every 2]
+    python -m nemo_torch.forecast_curve --replot weights/metrics/hidden-hand-error.json \
+        --png weights/training/hidden-hand-error.png
 
 For every HT frame where a hand is hidden, the distance between the predicted and the true
 wrist (what a user sees: the body's hand, which for HMD-NeMo comes through the mask tokens and
 for AvatarPoser from zeros in the hand's inputs), binned by the time since that hand was last
 tracked (0-5 s in 0.25 s bins; a hand not seen since its clip began counts from the clip's
 first frame). Each bin is the mean over all hidden-hand frames that fall in it.
+`--replot JSON` draws the curves a `--json` run saved (labels as they are in the file) without
+recomputing them.
 """
 
 import argparse
@@ -24,6 +28,7 @@ from .inference import load_weights, predict_clips
 BIN_S = 0.25
 MAX_S = 5.0
 WRISTS = (20, 21)
+TITLE = "hidden hands under hand tracking"
 
 
 def frames_since_seen(visible: np.ndarray) -> np.ndarray:
@@ -85,14 +90,21 @@ def plot(curves: list[dict], png: str, title: str):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--prepared", required=True)
-    ap.add_argument("--weights", nargs="+", required=True)
+    ap.add_argument("--prepared")
+    ap.add_argument("--weights", nargs="+")
+    ap.add_argument("--replot", metavar="JSON", help="plot the curves of a saved --json file; nothing is recomputed")
     ap.add_argument("--labels", nargs="*", help="one legend label per weights file")
     ap.add_argument("--png", required=True)
     ap.add_argument("--json")
     ap.add_argument("--every", type=int, default=1, help="every k-th clip")
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
+    if args.replot:
+        with open(args.replot) as f:
+            plot(json.load(f), args.png, TITLE)
+        return
+    if not args.prepared or not args.weights:
+        ap.error("--prepared and --weights are required unless --replot is given")
     torch.set_num_threads(args.threads)
     curves = []
     for i, w in enumerate(args.weights):
@@ -100,7 +112,7 @@ def main(argv=None):
         c["label"] = args.labels[i] if args.labels and i < len(args.labels) else w
         curves.append(c)
         print(c["label"], " ".join(f"{e:.1f}" for e in c["error_cm"]))
-    plot(curves, args.png, "hidden hands under hand tracking")
+    plot(curves, args.png, TITLE)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(curves, f, indent=2)
