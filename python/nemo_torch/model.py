@@ -215,10 +215,10 @@ def init_decoder_at_identity(last: nn.Linear, weight_scale: float = 0.1):
 
     With PyTorch's default init the 6D outputs start near zero, where Gram-Schmidt's
     gradient grows as 1/|column|: the FK position and velocity losses then dominate the L1 on
-    rotations and can settle a joint on a flipped first column (the 1,000-step run of
-    session 1 did so for the left hip, left knee, spine2 and spine3: 140-167 degrees off while
-    the joint positions stayed right). Starting at unit columns keeps Gram-Schmidt well
-    conditioned from the first step.
+    rotations and can settle a joint on a flipped first column (the 1,000-step run of the
+    nemo-v0 weights, 2026-12-12, did so for the left hip, left knee, spine2 and spine3:
+    140-167 degrees off while the joint positions stayed right). Starting at unit columns keeps
+    Gram-Schmidt well conditioned from the first step.
     """
     with torch.no_grad():
         last.weight.mul_(weight_scale)

@@ -118,10 +118,10 @@ mod tests {
         worst
     }
 
-    /// The functions as first written, with early returns (session 1; they share the
-    /// polynomials, which are not what changed): the branch-free ones must give exactly their
-    /// bits, on a sweep of every 61st f32 bit pattern (NaNs,
-    /// infinities, subnormals, both signs included).
+    /// The functions as first written, with early returns (commit 985f092, 2026-12-12; made
+    /// branch-free in b2325a3; they share the polynomials, which are not what changed): the
+    /// branch-free ones must give exactly their bits, on a sweep of every 61st f32 bit pattern
+    /// (NaNs, infinities, subnormals, both signs included).
     mod branchy {
         use super::super::{LN2_HI, LN2_LO, LOG2_E, ROUNDER, exp_reduced, expm1_taylor};
 
