@@ -108,3 +108,42 @@ fn a_misshaped_tensor_is_named_with_both_shapes() {
     assert!(e.to_string().contains("mis-shaped (1): decoder.2.bias expected [135] found [256]"), "{e}");
     let _ = std::fs::remove_file(out);
 }
+
+/// The shipped safetensors with one element of `tensor` replaced by `value`, written to a
+/// temporary file: what a bad training step or a bit flip leaves behind.
+fn shipped_with(tensor: &str, element: usize, value: f32) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights/nemo.safetensors");
+    let mut bytes = std::fs::read(&src).unwrap_or_else(|e| panic!("{}: {e}", src.display()));
+    let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap_or_default()) as usize;
+    let header: serde_json::Value =
+        serde_json::from_slice(&bytes[8..8 + header_len]).unwrap_or_else(|e| panic!("header: {e}"));
+    let start = header[tensor]["data_offsets"][0].as_u64().unwrap_or_else(|| panic!("no {tensor}")) as usize;
+    assert_eq!(header[tensor]["dtype"], "F32");
+    let at = 8 + header_len + start + 4 * element;
+    bytes[at..at + 4].copy_from_slice(&value.to_le_bytes());
+    let out = std::env::temp_dir().join(format!("nemo-{}-{tensor}-{element}-{value}.safetensors", std::process::id()));
+    std::fs::write(&out, bytes).unwrap_or_else(|e| panic!("{e}"));
+    out
+}
+
+#[test]
+fn the_shipped_weights_with_one_nan_or_infinity_are_refused_by_name_and_index() {
+    for (tensor, element, value, index, shown) in [
+        ("decoder.0.weight", 1283, f32::NAN, "[1, 3]", "is NaN"),
+        ("decoder.0.weight", 0, f32::INFINITY, "[0, 0]", "is inf"),
+        ("encoder.layers.3.norm2.bias", 255, f32::NEG_INFINITY, "[255]", "is -inf"),
+    ] {
+        let path = shipped_with(tensor, element, value);
+        let err = HmdNemo::load(&path).map(|_| ()).expect_err("a non-finite weight must be refused").to_string();
+        let _ = std::fs::remove_file(&path);
+        for want in [path.display().to_string(), format!("tensor '{tensor}'"), format!("element {index}"), shown.into()]
+        {
+            assert!(err.contains(&want), "error lacks {want:?}: {err}");
+        }
+    }
+    // And one finite change loads: the check is about finiteness, not about the bytes.
+    let path = shipped_with("decoder.0.weight", 1283, 0.25);
+    let loaded = HmdNemo::load(&path);
+    let _ = std::fs::remove_file(&path);
+    loaded.unwrap_or_else(|e| panic!("{e}"));
+}

@@ -297,6 +297,33 @@ def checkpoints():
        safetensors({"w": {"dtype": "F32", "shape": [4], "data_offsets": [0, 16]}}, small)[:-3], "safetensors")
     pt("st_wrong_shape_for_model.safetensors",
        safetensors({"w": {"dtype": "F32", "shape": [4], "data_offsets": [0, 16]}}, small), "w")
+    # Weights that are not finite (or beyond bf16's range): refused at load with the tensor, the
+    # element's index and its value, whatever the dtype; a one-tensor file is enough, as the
+    # check runs before the names are matched against the architecture.
+    nan = struct.pack("<4f", 1, 2, float("nan"), 4)
+    pt("nan_weight.pt", torch_zip(state_dict([("decoder.0.weight", tensor("0", [2, 2], [2, 1]))]), {"0": nan}),
+       "tensor 'decoder.0.weight'", "element [1, 0]", "is NaN")
+    inf = struct.pack("<4f", 1, float("-inf"), 3, 4)
+    pt("inf_weight.pt", torch_zip(state_dict([("decoder.0.weight", tensor("0", [2, 2], [2, 1]))]), {"0": inf}),
+       "tensor 'decoder.0.weight'", "element [0, 1]", "is -inf")
+    bf16_inf = struct.pack("<4H", 0x3F80, 0x3F80, 0x3F80, 0x7F80)
+    pt("bf16_inf_weight.pt",
+       torch_zip(state_dict([("gru.0.weight_hh", tensor("0", [4], [1], storage="BFloat16Storage"))]), {"0": bf16_inf}),
+       "tensor 'gru.0.weight_hh'", "element [3]", "is inf")
+    pt("st_nan_weight.safetensors",
+       safetensors({"decoder.0.weight": {"dtype": "F32", "shape": [2, 2], "data_offsets": [0, 16]}}, nan),
+       "tensor 'decoder.0.weight'", "element [1, 0]", "is NaN")
+    f16_nan = struct.pack("<4H", 0x3C00, 0x7E00, 0x3C00, 0x3C00)
+    pt("st_f16_nan_weight.safetensors",
+       safetensors({"tamt.0.initial_token": {"dtype": "F16", "shape": [4], "data_offsets": [0, 8]}}, f16_nan),
+       "tensor 'tamt.0.initial_token'", "element [1]", "is NaN")
+    pt("st_bf16_inf_weight.safetensors",
+       safetensors({"embed.0.rot.weight": {"dtype": "BF16", "shape": [2, 2], "data_offsets": [0, 8]}}, bf16_inf),
+       "tensor 'embed.0.rot.weight'", "element [1, 1]", "is inf")
+    huge = struct.pack("<4f", 1, 2, 3, 3.4e38)
+    pt("st_beyond_bf16_weight.safetensors",
+       safetensors({"decoder.2.bias": {"dtype": "F32", "shape": [4], "data_offsets": [0, 16]}}, huge),
+       "tensor 'decoder.2.bias'", "element [3]", "bfloat16")
 
 
 # Good files: what real writers produce; every one must be accepted.

@@ -9,7 +9,7 @@ use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use nemo_core::dataset::{PreparedClip, prepare_clip, split_clips};
 use nemo_core::headset::{FEATURE_COUNT, HmdFrame, Pose6, hmd_frame_from_body};
 use nemo_core::metrics::{Metrics, ReentryJumps, markdown_table, mean_over_sequences, sequence_metrics};
-use nemo_core::model::{HmdNemo, Session, body_pose_from_output};
+use nemo_core::model::{FaultCounts, HmdNemo, Session, body_pose_from_output, is_usable};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 use nemo_core::visibility::{Frustum, Scenario};
 use nemo_fit::refine::{FitMode, FitSettings, Refiner};
@@ -69,14 +69,18 @@ pub fn tracked(clip: &PreparedClip, scenario: Scenario) -> Vec<[bool; 2]> {
     }
 }
 
-/// Predicted local rotations and world joints of one prepared clip, streamed frame by frame.
+/// Predicted local rotations and world joints of one prepared clip, streamed frame by frame,
+/// and the frames whose network output was not usable (`is_usable`) (the previous body stands in, as a
+/// `Session` does; `nemo eval` reports the count).
 pub fn predict(
     model: &HmdNemo,
     clip: &PreparedClip,
     scenario: Scenario,
     skeleton: &Skeleton,
     fit: FitMode,
-) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) {
+) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>, FaultCounts) {
+    let mut faults = FaultCounts::default();
+    let mut last = nemo_core::model::rest_pose(skeleton);
     let mut session = Session::new(model);
     let mut refiner = Refiner::new(FitSettings { mode: fit, ..FitSettings::default() });
     let mut rotations = Vec::with_capacity(clip.motion.len());
@@ -90,15 +94,22 @@ pub fn predict(
         let heading =
             Pose6 { rotation: Quat::from_rotation_y(clip.heading_yaw_rad[f]), position_m: clip.heading_origin_m[f] };
         let network = body_pose_from_output(out, &heading, skeleton, 1.0);
+        let network = if is_usable(&network) {
+            network
+        } else {
+            faults.bad_outputs += 1;
+            last
+        };
         let body = if fit == FitMode::None {
             network
         } else {
             *refiner.refine(&network, &observed_frame(clip, f, observed, skeleton), skeleton, 1.0)
         };
+        last = body;
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
     }
-    (rotations, joints)
+    (rotations, joints, faults)
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -114,26 +125,29 @@ pub fn run(args: &Args) -> Result<()> {
         ProgressStyle::with_template("eval [{bar:40}] {pos}/{len} clips, ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let per_clip: Vec<(Metrics, usize, ReentryJumps)> = clips
+    let per_clip: Vec<(Metrics, usize, ReentryJumps, FaultCounts)> = clips
         .par_iter()
         .progress_with(bar)
         .map(|path| {
             let clip = prepare_clip(path, "clip", &skeleton, &Frustum::default())?;
-            let (rot, joints) = predict(&model, &clip, args.scenario, &skeleton, args.fit);
+            let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit);
             let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip.motion.poses.iter().map(|p| p.local_rotations).collect();
             Ok((
                 sequence_metrics(&rot, &gt_rot, &joints, &clip.joints_world_m, f64::from(clip.motion.fps)),
                 clip.motion.len(),
                 ReentryJumps::of_sequence(&joints, &clip.joints_world_m, &tracked(&clip, args.scenario)),
+                faults,
             ))
         })
         .collect::<Result<_>>()?;
-    let frames = per_clip.iter().map(|(_, n, _)| n).sum();
+    let frames = per_clip.iter().map(|(_, n, _, _)| n).sum();
     let mut jumps = ReentryJumps::default();
-    for (_, _, j) in &per_clip {
+    let mut faults = FaultCounts::default();
+    for (_, _, j, f) in &per_clip {
         jumps.extend(j);
+        faults.bad_outputs += f.bad_outputs;
     }
-    let metrics: Vec<Metrics> = per_clip.into_iter().map(|(m, _, _)| m).collect();
+    let metrics: Vec<Metrics> = per_clip.into_iter().map(|(m, _, _, _)| m).collect();
     let summary = mean_over_sequences(&metrics, frames);
     let label = format!(
         "{} ({}, Rust{})",
@@ -149,6 +163,10 @@ pub fn run(args: &Args) -> Result<()> {
     println!("\n{} clips, {} frames", summary.clips, summary.frames);
     let mut json = serde_json::to_value(summary)?;
     json["fit"] = serde_json::Value::from(args.fit.to_string());
+    // Prepared clips carry encoded features, so the headset's fault policy (held heads,
+    // restarts) has nothing to do here: only the network's own unusable outputs can occur.
+    println!("faults: {faults}");
+    json["faults"] = crate::faults::to_json(&faults);
     if let Some((pred_cm, gt_cm)) = jumps.mean_cm() {
         println!("re-entry jump: {pred_cm:.2} cm (ground truth {gt_cm:.2} cm) over {} re-entries", jumps.events());
         json["reentry_jump_cm"] = pred_cm.into();

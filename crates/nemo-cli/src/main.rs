@@ -2,6 +2,7 @@
 
 mod bench;
 mod eval;
+mod faults;
 mod log;
 mod prepare;
 mod render;

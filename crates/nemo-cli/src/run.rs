@@ -36,6 +36,10 @@ pub struct Args {
     /// motion controllers, robust once hand tracking loses a hand, as the paper).
     #[arg(long, default_value = "auto")]
     fit: FitMode,
+    /// Write the summary here as JSON: frames, fault counts, and the metrics when the log has
+    /// ground truth (`nemo eval`'s keys).
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 fn q(v: Quat) -> [f32; 4] {
@@ -121,6 +125,14 @@ pub fn run(args: &Args) -> Result<()> {
         let median_us = fit_seconds.get(fit_seconds.len() / 2).copied().unwrap_or(0.0) * 1e6;
         println!("fit {}: median {median_us:.0} µs per frame", args.fit);
     }
+    let faults = session.session().faults();
+    println!("faults: {faults}");
+    let mut json = serde_json::json!({
+        "log": args.log.display().to_string(),
+        "frames": log.frames.len(),
+        "fit": args.fit.to_string(),
+        "faults": crate::faults::to_json(&faults),
+    });
     if log.has_ground_truth() {
         let gt: Vec<_> = log.frames.iter().filter_map(|f| f.ground_truth).collect();
         let gt_rot: Vec<[Quat; JOINT_COUNT]> = gt.iter().map(|p| p.local_rotations).collect();
@@ -129,8 +141,20 @@ pub fn run(args: &Args) -> Result<()> {
         let summary = mean_over_sequences(&[m], log.frames.len());
         let label = format!("{} on {} (fit {})", args.weights.display(), args.log.display(), args.fit);
         print!("\n{}", markdown_table(&[(label, summary)]));
+        json["metrics"] = serde_json::to_value(summary)?;
     } else {
         println!("(the log has no ground truth: no metrics)");
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let frames = log.frames.len() as u64;
+    if frames > 0 && faults.fault_frames() >= frames {
+        anyhow::bail!(
+            "{}: every one of the {frames} output frames was a fault ({faults}): no body came from the headset data",
+            args.log.display()
+        );
     }
     Ok(())
 }

@@ -86,3 +86,67 @@ fn out_of_range_threads_are_an_error() {
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("0 threads"), "{}", String::from_utf8_lossy(&run.stderr));
 }
+
+/// `nemo run` on `log` with the shipped weights and `--json`: (success, stdout+stderr, JSON).
+fn run_with_json(log: &Path, tag: &str) -> (bool, String, Option<serde_json::Value>) {
+    run_with_json_weights(log, &root().join("weights/nemo.safetensors"), tag)
+}
+
+fn run_with_json_weights(log: &Path, weights: &Path, tag: &str) -> (bool, String, Option<serde_json::Value>) {
+    let dir = std::env::temp_dir();
+    let (out, json) = (
+        dir.join(format!("nemo-{tag}-{}.jsonl", std::process::id())),
+        dir.join(format!("nemo-{tag}-{}.json", std::process::id())),
+    );
+    let run = nemo(&[
+        "run".as_ref(),
+        "--weights".as_ref(),
+        weights.as_os_str(),
+        "--log".as_ref(),
+        log.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--fit".as_ref(),
+        "none".as_ref(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ]);
+    let text = format!("{}{}", String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
+    let value = std::fs::read_to_string(&json).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let _ = (std::fs::remove_file(out), std::fs::remove_file(json));
+    (run.status.success(), text, value)
+}
+
+#[test]
+fn run_reports_its_fault_counts_and_fails_when_every_frame_was_a_fault() {
+    let (ok, text, json) = run_with_json(&root().join("demo/walk-mc.nemolog"), "faults-demo");
+    assert!(ok, "{text}");
+    assert!(text.contains("faults: 0 held frames"), "{text}");
+    let json = json.unwrap_or_else(|| panic!("no JSON: {text}"));
+    assert_eq!(json["faults"]["held_frames"], 0, "{json}");
+    assert_eq!(json["faults"]["bad_outputs"], 0, "{json}");
+    assert!(json["metrics"]["mpjpe_cm"].as_f64().is_some_and(|m| m < 10.0), "{json}");
+
+    // Finite weights the loader accepts, but one so large (3e38, within bf16's range) that
+    // every output overflows: each frame keeps the rest pose and restarts, and the run fails.
+    let weights = patched_weights("decoder.0.weight", 0, 3.0e38);
+    let (ok, text, json) = run_with_json_weights(&root().join("demo/walk-mc.nemolog"), &weights, "faults-huge");
+    let _ = std::fs::remove_file(&weights);
+    assert!(!ok, "a run whose every frame is a fault must fail: {text}");
+    assert!(text.contains("output frames was a fault"), "{text}");
+    let frames = json.as_ref().map(|j| j["frames"].clone());
+    assert_eq!(json.map(|j| j["faults"]["bad_outputs"].clone()), frames, "{text}");
+}
+
+/// The shipped safetensors with one f32 of `tensor` set to `value`, in a temporary file.
+fn patched_weights(tensor: &str, element: usize, value: f32) -> PathBuf {
+    let mut bytes = std::fs::read(root().join("weights/nemo.safetensors")).unwrap_or_else(|e| panic!("{e}"));
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap_or_default()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap_or_else(|e| panic!("{e}"));
+    let start = header[tensor]["data_offsets"][0].as_u64().unwrap_or_else(|| panic!("no {tensor}")) as usize;
+    let at = 8 + n + start + 4 * element;
+    bytes[at..at + 4].copy_from_slice(&value.to_le_bytes());
+    let path = std::env::temp_dir().join(format!("nemo-patched-{}-{tensor}.safetensors", std::process::id()));
+    std::fs::write(&path, bytes).unwrap_or_else(|e| panic!("{e}"));
+    path
+}

@@ -15,6 +15,7 @@ use nemo_core::model::{HmdNemo, UserHeight};
 use nemo_core::visibility::{Frustum, Scenario};
 
 use crate::avatar::Avatar;
+use nemo_core::model::FaultCounts;
 use crate::engine::{BodyEngine, FitChoice, StepOutput, ViewerEngine, load_model, viewer_engine};
 use crate::live::LiveReceiver;
 use crate::playback::{Current, FPS, Player};
@@ -403,6 +404,16 @@ impl ViewerState {
         });
         if !self.status.is_empty() {
             ui.label(&self.status);
+        }
+        let faults = match (&self.live, &self.player) {
+            (Some(live), _) => Some(live.engine.faults()),
+            (None, Some(p)) => Some(p.engine().faults()),
+            (None, None) => None,
+        };
+        if let Some(f) = faults.filter(FaultCounts::any) {
+            // The fault policy kept the body going; say what it did rather than hide it.
+            ui.colored_label(egui::Color32::from_rgb(230, 140, 40), format!("faults: {f}"))
+                .on_hover_text("held: the head could not be used, the last good frame was fed; bad outputs: the network's body was not finite or out of range, the previous body stayed");
         }
     }
 

@@ -9,7 +9,7 @@
 use std::time::Instant;
 
 use nemo_core::headset::HmdFrame;
-use nemo_core::model::{BodyPose, HmdNemo, Session, UserHeight};
+use nemo_core::model::{BodyPose, FaultCounts, HmdNemo, Session, UserHeight};
 use nemo_core::skeleton::Skeleton;
 
 /// How the body is refined after the network.
@@ -59,6 +59,8 @@ pub trait BodyEngine: Clone {
     /// Whether this engine can refine; `set_fit` is ignored when it cannot.
     fn has_fit(&self) -> bool;
     fn set_fit(&mut self, choice: FitChoice);
+    /// What the fault policy has done so far (the viewer shows it when it is not nothing).
+    fn faults(&self) -> FaultCounts;
 }
 
 /// The network alone.
@@ -98,6 +100,10 @@ impl BodyEngine for NetworkEngine {
     }
 
     fn set_fit(&mut self, _choice: FitChoice) {}
+
+    fn faults(&self) -> FaultCounts {
+        self.session.faults()
+    }
 }
 
 /// The network and nemo-fit's online refinement.
@@ -146,6 +152,10 @@ impl BodyEngine for FitEngine {
             FitChoice::Robust => FitMode::Robust,
             FitChoice::Auto => FitMode::Auto,
         });
+    }
+
+    fn faults(&self) -> FaultCounts {
+        self.session.session().faults()
     }
 }
 

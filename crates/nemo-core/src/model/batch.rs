@@ -5,7 +5,7 @@ use std::sync::Arc;
 use glam::{Quat, Vec3};
 
 use super::engine::{Engine, Stream, thread_pool};
-use super::session::{BodyPose, MAX_THREADS, SettingError, UserHeight, body_pose_from_output, is_finite, rest_pose};
+use super::session::{BodyPose, MAX_THREADS, SettingError, UserHeight, body_pose_from_output, is_usable, rest_pose};
 use super::{HmdNemo, NetworkOutput};
 use crate::headset::{HmdFrame, Pose6};
 use crate::skeleton::Skeleton;
@@ -145,11 +145,13 @@ impl<'m> SessionBatch<'m> {
             stream.restart_pending |= s.restart;
             (*encoded, *observed, *heading) = (s.features, s.observed, s.heading);
         };
-        let pose = |(((pose, out), heading), stream): (((&mut BodyPose, &NetworkOutput), &Pose6), &Stream)| {
-            // Never a NaN body: a non-finite output keeps the stream's previous body.
+        let pose = |(((pose, out), heading), stream): (((&mut BodyPose, &NetworkOutput), &Pose6), &mut Stream)| {
+            // Never a NaN body: an unusable output keeps the stream's previous body.
             let body = body_pose_from_output(out, heading, &stream.skeleton, stream.scale);
-            if is_finite(&body) {
+            if is_usable(&body) {
                 *pose = body;
+            } else {
+                stream.faults.bad_outputs += 1;
             }
         };
         let chunk = chunk_of(parts);
@@ -171,7 +173,7 @@ impl<'m> SessionBatch<'m> {
                         .par_iter_mut()
                         .zip(&*outputs)
                         .zip(&*headings)
-                        .zip(&*streams)
+                        .zip(streams.par_iter_mut())
                         .with_min_len(STREAM_TASK)
                         .for_each(pose)
                 });
@@ -184,7 +186,7 @@ impl<'m> SessionBatch<'m> {
                     .for_each(encode);
                 restart_states(parts, streams, chunk);
                 run(parts, None, chunk, encoded, observed, outputs);
-                poses.iter_mut().zip(&*outputs).zip(&*headings).zip(&*streams).for_each(pose);
+                poses.iter_mut().zip(&*outputs).zip(&*headings).zip(streams.iter_mut()).for_each(pose);
             }
         }
         Ok(poses)

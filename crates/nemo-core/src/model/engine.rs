@@ -51,6 +51,32 @@ pub struct FaultCounts {
     pub skipped_frames: u64,
     /// Restarts: after a teleport, a long hold, a time gap or a non-finite output.
     pub restarts: u64,
+    /// Frames whose network output was not usable (not finite, or beyond 10 km: `is_usable`):
+    /// the previous body was kept.
+    pub bad_outputs: u64,
+}
+
+impl FaultCounts {
+    /// Frames whose body is not the network's answer to that frame's own headset data: held
+    /// heads, skipped times and unusable outputs.
+    pub fn fault_frames(&self) -> u64 {
+        self.held_frames + self.skipped_frames + self.bad_outputs
+    }
+
+    /// Whether the fault policy has done anything at all.
+    pub fn any(&self) -> bool {
+        self.fault_frames() + self.dropped_hands + self.restarts > 0
+    }
+}
+
+impl std::fmt::Display for FaultCounts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} held frames, {} skipped frames, {} non-finite or out-of-range outputs, {} restarts, {} hands untracked by fault",
+            self.held_frames, self.skipped_frames, self.bad_outputs, self.restarts, self.dropped_hands
+        )
+    }
 }
 
 /// What [`Stream::admit`] decided for a frame.

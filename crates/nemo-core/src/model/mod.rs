@@ -14,7 +14,7 @@ pub use engine::{FaultCounts, MAX_HEAD_STEP_M, MAX_HELD_FRAMES};
 pub use network::{HmdNemo, LoadError, NetworkOutput, Trace};
 pub use session::{
     BodyPose, HEIGHT_ESTIMATE_FRAMES, MAX_STREAM_GAP_S, MAX_THREADS, Session, SettingError, USER_HEIGHT_RANGE_M,
-    UserHeight, body_pose_from_output, is_finite, rest_pose, run_log,
+    UserHeight, body_pose_from_output, is_finite, is_usable, rest_pose, run_log,
 };
 pub use signal::{SessionSignal, SignalFrame};
 

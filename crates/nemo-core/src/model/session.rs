@@ -144,7 +144,8 @@ impl<'m> Session<'m> {
     /// "Bad input and faults"), and the body is never NaN: a hand with NaN, infinity, a
     /// far-from-unit quaternion or a position beyond 10 km counts as untracked; such a head
     /// holds the last good frame (restarting after 0.5 s of them); a head step over 1 m
-    /// restarts the stream; an output that is not finite keeps the previous body and restarts.
+    /// restarts the stream; an output that is not finite or lies beyond 10 km keeps the previous body and
+    /// restarts.
     /// Good frames give exactly the bits they always did.
     pub fn step(&mut self, frame: &HmdFrame) -> &BodyPose {
         let signal = self.signal.step(frame);
@@ -171,7 +172,7 @@ impl<'m> Session<'m> {
         self.engine.run(&[signal.features], &[signal.observed], None);
         let skeleton = self.signal.skeleton();
         let pose = body_pose_from_output(&self.engine.outputs[0], &signal.heading, skeleton, self.signal.user_scale());
-        if is_finite(&pose) {
+        if is_usable(&pose) {
             self.pose = pose;
         } else {
             self.signal.restart_after_bad_output();
@@ -191,6 +192,17 @@ impl<'m> Session<'m> {
         self.engine.run(std::slice::from_ref(features), &[observed], trace);
         &self.engine.outputs[0]
     }
+}
+
+/// Whether a body is one a session may return: every number finite and every joint and hand
+/// forecast within [`crate::headset::MAX_POSE_DISTANCE_M`] of the stage origin, the bound the
+/// headset's own poses are held to (weights that overflow give finite nonsense first).
+pub fn is_usable(pose: &BodyPose) -> bool {
+    let near = |p: Vec3| p.abs().max_element() <= crate::headset::MAX_POSE_DISTANCE_M;
+    is_finite(pose)
+        && near(pose.root_m)
+        && pose.joints_m.iter().all(|&p| near(p))
+        && pose.hand_forecasts.iter().all(|h| near(h.position_m))
 }
 
 /// Whether every number of a body is finite (what `step` guarantees it returns).

@@ -69,10 +69,11 @@ impl SessionSignal {
         self.last_time_s = None;
     }
 
-    /// A fault restart after the network gave a body that is not finite: the motion is
+    /// A fault restart after the network gave a body that is not usable (`is_usable`): the motion is
     /// forgotten, the user and the clock are not.
     pub fn restart_after_bad_output(&mut self) {
         self.stream.faults.restarts += 1;
+        self.stream.faults.bad_outputs += 1;
         self.stream.restart();
     }
 
