@@ -22,10 +22,11 @@ from .augment import Augment
 from .avatarposer import WINDOW, AvatarPoser, avatarposer_input
 from .data import WindowSampler, load_prepared, validation_clips
 from .geometry import ForwardKinematics
-from .losses import W_ROT, avatarposer_loss, nemo_loss
+from .losses import W_JERK, W_REENTRY, W_ROT, avatarposer_loss, nemo_loss
 from .model import HmdNemo
 
-LOG_FIELDS = ["step", "elapsed_s", "lr", "loss", "rot", "root", "pos", "vel", "forecast", "val_loss"]
+TERMS = ["rot", "root", "pos", "vel", "forecast", "jerk", "reentry"]
+LOG_FIELDS = ["step", "elapsed_s", "lr", "loss", *TERMS, "val_loss"]
 
 
 def build(model: str) -> torch.nn.Module:
@@ -36,7 +37,8 @@ def to_device(batch: dict, device: str) -> dict:
     return {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
 
 
-def step_loss(name, model, batch, fk, fps, bf16, device, w_rot=W_ROT):
+def step_loss(name, model, batch, fk, fps, bf16, device, w=None):
+    w = w or {}
     with torch.autocast(device_type=device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
         if name == "nemo":
             n_ht = batch["n_ht"]
@@ -47,7 +49,7 @@ def step_loss(name, model, batch, fk, fps, bf16, device, w_rot=W_ROT):
                 if sub["features"].shape[0] == 0:
                     continue
                 out = model(sub["features"], sub["observed"])
-                parts_out.append((nemo_loss(out, sub, fk, fps, w_rot), sub["features"].shape[0]))
+                parts_out.append((nemo_loss(out, sub, fk, fps, **w), sub["features"].shape[0]))
             total_n = sum(n for _, n in parts_out)
             loss = sum(l * n for (l, _), n in parts_out) / total_n
             parts = {k: sum(p[k].detach() * n for (_, p), n in parts_out) / total_n for k in parts_out[0][0][1]}
@@ -85,8 +87,8 @@ def plot(log_path: str, png_path: str, title: str):
     axes[0].set_ylabel("loss")
     axes[0].legend()
     axes[0].set_title(title)
-    for k in ["rot", "root", "pos", "vel", "forecast"]:
-        vals = [float(r[k]) for r in rows if r[k]]
+    for k in TERMS:
+        vals = [float(r[k]) for r in rows if r.get(k)]
         if vals and any(vals):
             axes[1].plot(steps[: len(vals)], vals, label=k, alpha=0.7)
     axes[1].set_yscale("log")
@@ -99,11 +101,11 @@ def plot(log_path: str, png_path: str, title: str):
 
 
 @torch.no_grad()
-def validate(name, model, val_batches, fk, fps, bf16, device, w_rot=W_ROT) -> float:
+def validate(name, model, val_batches, fk, fps, bf16, device, w=None) -> float:
     model.eval()
     total = 0.0
     for b in val_batches:
-        loss, _ = step_loss(name, model, to_device(b, device), fk, fps, bf16, device, w_rot)
+        loss, _ = step_loss(name, model, to_device(b, device), fk, fps, bf16, device, w)
         total += float(loss)
     model.train()
     return total / len(val_batches)
@@ -127,9 +129,14 @@ def main(argv=None):
     ap.add_argument("--hand-dropout", type=float, default=0.0, help="probability of a new random visibility pattern per hand of an HT window (augment.py)")
     ap.add_argument("--rot-weight", type=float, default=W_ROT,
                     help=f"HMD-NeMo's weight on the L1 of local rotations (6D) in its loss (losses.py; default {W_ROT})")
+    ap.add_argument("--jerk-weight", type=float, default=W_JERK,
+                    help="HMD-NeMo: weight on the L1 between the prediction's and the truth's jerk, in 10^2 m/s^3 (losses.py; default off)")
+    ap.add_argument("--reentry-weight", type=float, default=W_REENTRY,
+                    help="HMD-NeMo: weight on the joint-velocity L1 on the frames a hand comes back (losses.py; default off)")
     ap.add_argument("--init", help="start from these weights (a state_dict, e.g. weights/nemo.pt) when the run folder has no checkpoint")
     args = ap.parse_args(argv)
 
+    weights = {"w_rot": args.rot_weight, "w_jerk": args.jerk_weight, "w_reentry": args.reentry_weight}
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     bf16 = args.bf16 != "off"
@@ -172,7 +179,7 @@ def main(argv=None):
         for g in opt.param_groups:
             g["lr"] = lr
         batch = to_device(sampler.batch(args.batch, args.ht_fraction, augment), args.device)
-        loss, parts = step_loss(args.model, model, batch, fk, data.fps, bf16, args.device, args.rot_weight)
+        loss, parts = step_loss(args.model, model, batch, fk, data.fps, bf16, args.device, weights)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -181,7 +188,7 @@ def main(argv=None):
         elapsed += time.time() - t0
         val_loss = ""
         if step % args.val_every == 0 or step == args.steps:
-            val_loss = validate(args.model, model, val_batches, fk, data.fps, bf16, args.device, args.rot_weight)
+            val_loss = validate(args.model, model, val_batches, fk, data.fps, bf16, args.device, weights)
             if val_loss < best:
                 best = val_loss
                 torch.save(model.state_dict(), os.path.join(args.out, "best.pt"))
@@ -192,7 +199,7 @@ def main(argv=None):
             os.replace(tmp, ckpt_path)
         with open(log_path, "a", newline="") as f:
             csv.writer(f).writerow([step, f"{elapsed:.1f}", f"{lr:.2e}", f"{float(loss):.5f}"]
-                                   + [f"{float(parts[k]):.5f}" if k in parts else "" for k in ["rot", "root", "pos", "vel", "forecast"]]
+                                   + [f"{float(parts[k]):.5f}" if k in parts else "" for k in TERMS]
                                    + [f"{val_loss:.5f}" if val_loss != "" else ""])
         if val_loss != "":
             plot(log_path, os.path.join(args.out, "curves.png"), f"{args.model} training")
