@@ -10,8 +10,8 @@ use glam::{Quat, Vec3};
 use libfuzzer_sys::fuzz_target;
 use nemo_core::fk::forward_kinematics;
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton, joint};
-use nemo_viewer::avatar::Avatar;
-use nemo_viewer::retarget::{Retargeter, SkinPose};
+use nemo_avatar::avatar::Avatar;
+use nemo_avatar::retarget::{Retargeter, SkinPose};
 
 fuzz_target!(|data: &[u8]| {
     let Ok(avatar) = Avatar::from_bytes(data, Path::new("fuzz.glb")) else { return };

@@ -14,14 +14,14 @@ use nemo_core::log::read_log;
 use nemo_core::model::{HmdNemo, UserHeight};
 use nemo_core::visibility::{Frustum, Scenario};
 
-use crate::avatar::Avatar;
-use nemo_core::model::FaultCounts;
 use crate::engine::{BodyEngine, FitChoice, StepOutput, ViewerEngine, load_model, viewer_engine};
-use crate::live::LiveReceiver;
 use crate::playback::{Current, FPS, Player};
 use crate::render::{FrameData, OrbitCamera, SceneRenderer};
-use crate::retarget::{Retargeter, SkinPose};
 use crate::view::{HandTarget, Toggles, build_frame, hand_targets};
+use nemo_avatar::avatar::Avatar;
+use nemo_avatar::live::LiveReceiver;
+use nemo_avatar::retarget::{Retargeter, SkinPose};
+use nemo_core::model::FaultCounts;
 
 /// What the command line asks the window to open.
 #[derive(Debug, Clone)]

@@ -8,13 +8,13 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use nemo_core::log::read_log;
 
-use crate::avatar::Avatar;
 use crate::engine::{ViewerEngine, load_model, viewer_engine};
 use crate::playback::Player;
 use crate::render::offscreen::{Gpu, OffscreenTarget, write_png};
 use crate::render::{FrameData, OrbitCamera, SceneRenderer};
-use crate::retarget::{Retargeter, SkinPose};
 use crate::view::{Toggles, build_frame};
+use nemo_avatar::avatar::Avatar;
+use nemo_avatar::retarget::{Retargeter, SkinPose};
 
 /// Everything a headless run holds.
 pub struct Headless {

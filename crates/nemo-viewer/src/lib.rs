@@ -1,25 +1,20 @@
 //! nemo-viewer: a skinned glTF avatar animated live by HMD-NeMo — from tracking logs or a UDP
 //! stream — in an egui window, or offscreen (screenshots, recordings, benchmarks).
 //!
-//! Library parts an engine can use without the UI (and, with `default-features = false`,
-//! without building eframe or wgpu): [`retarget`] (NeMo-22 → any humanoid glTF skin),
-//! [`avatar`] (loading it), [`mannequin`] (the generated default avatar), [`live`] (UDP frames
-//! through `nemo_core::log::OnlineResampler`). With the default feature `app`: [`render`] (the
-//! wgpu scene renderer), [`headless`] and the window ([`app`]).
+//! The avatar side — loading, retargeting, the mannequin, the live UDP input, export — is
+//! `nemo-avatar`, which an engine embeds without this crate. Here: the engines behind the
+//! viewer ([`engine`]), log playback with snapshots ([`playback`]), and with the default
+//! feature `app` the wgpu scene renderer ([`render`]), the headless modes ([`headless`]) and
+//! the window ([`app`]).
 
 #[cfg(feature = "app")]
 pub mod app;
-pub mod avatar;
 pub mod engine;
-pub mod glb;
 #[cfg(feature = "app")]
 pub mod headless;
-pub mod live;
-pub mod mannequin;
 pub mod playback;
 #[cfg(feature = "app")]
 pub mod render;
-pub mod retarget;
 #[cfg(feature = "app")]
 pub mod view;
 

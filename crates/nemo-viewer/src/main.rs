@@ -61,7 +61,7 @@ fn main() -> Result<()> {
     let args = Args::parse();
     let weights = args.weights.clone().unwrap_or_else(default_weights);
     if let Some(out) = &args.write_mannequin {
-        let glb = nemo_viewer::mannequin::mannequin_glb(&nemo_core::skeleton::Skeleton::neutral());
+        let glb = nemo_avatar::mannequin::mannequin_glb(&nemo_core::skeleton::Skeleton::neutral());
         std::fs::write(out, glb).with_context(|| format!("cannot write {}", out.display()))?;
         println!("mannequin -> {}", out.display());
         return Ok(());

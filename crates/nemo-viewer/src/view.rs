@@ -9,7 +9,7 @@ use nemo_core::visibility::Frustum;
 
 use crate::playback::Current;
 use crate::render::{FrameData, OrbitCamera, Overlay};
-use crate::retarget::{Retargeter, SkinPose};
+use nemo_avatar::retarget::{Retargeter, SkinPose};
 
 /// What is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]

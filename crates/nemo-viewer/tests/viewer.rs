@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use glam::Vec3;
+use nemo_avatar::avatar::Avatar;
+use nemo_avatar::live::LiveReceiver;
 use nemo_core::log::{TrackingLog, log_to_string, read_log, resample};
 use nemo_core::visibility::Scenario;
 use nemo_viewer::app::ViewerState;
-use nemo_viewer::avatar::Avatar;
 use nemo_viewer::engine::load_model;
 use nemo_viewer::headless::Headless;
-use nemo_viewer::live::LiveReceiver;
 use nemo_viewer::render::offscreen::OffscreenTarget;
 
 fn repo(relative: &str) -> PathBuf {
@@ -236,7 +236,7 @@ fn ui_browse_opens_a_dialog_and_an_avatar_file_replaces_the_avatar() {
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
     let file = dir.join("big-mannequin.glb");
     let skeleton = nemo_core::skeleton::Skeleton::neutral().scaled(1.2);
-    std::fs::write(&file, nemo_viewer::mannequin::mannequin_glb(&skeleton)).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(&file, nemo_avatar::mannequin::mannequin_glb(&skeleton)).unwrap_or_else(|e| panic!("{e}"));
     let before = h.state().avatar.bounds_m().1.y;
     h.state_mut().open_file(&file).unwrap_or_else(|e| panic!("{e:#}"));
     h.run();

@@ -10,8 +10,8 @@ pub mod overlay;
 
 use glam::{Mat4, Vec3, Vec4};
 
-use crate::avatar::{Avatar, SkinnedVertex};
 pub use camera::OrbitCamera;
+use nemo_avatar::avatar::{Avatar, SkinnedVertex};
 pub use overlay::{Overlay, OverlayVertex};
 
 /// The most skin joints the shader's uniform block holds (256 × 64 B = 16 KiB).

@@ -13,6 +13,9 @@ use glam::{Mat4, Vec3};
 use nemo_core::skeleton::{JOINT_COUNT, PARENTS, Skeleton, joint};
 use serde_json::json;
 
+use std::path::Path;
+
+use crate::avatar::{Avatar, AvatarError};
 use crate::glb::write_glb;
 use crate::retarget::Preset;
 
@@ -262,6 +265,27 @@ pub fn mannequin_glb(skeleton: &Skeleton) -> Vec<u8> {
         "buffers": [{"byteLength": bin.len()}],
     });
     write_glb(&serde_json::to_vec(&root).unwrap_or_default(), &bin)
+}
+
+/// The name the generated avatar goes by (in errors and the viewer's side panel).
+pub const MANNEQUIN_NAME: &str = "nemo-mannequin.glb";
+
+// The constructors live here, not in `avatar.rs`, so loading a file never depends on the
+// generator (the generator depends on the loader's types and the bone names).
+impl Avatar {
+    /// The generated default avatar ([`crate::mannequin`]) on NeMo-22's neutral body.
+    pub fn mannequin() -> Result<Self, AvatarError> {
+        let skeleton = nemo_core::skeleton::Skeleton::neutral();
+        Self::from_bytes(&mannequin_glb(&skeleton), Path::new(MANNEQUIN_NAME))
+    }
+
+    /// The avatar at `path`, or the generated mannequin when there is none.
+    pub fn load_or_mannequin(path: Option<&Path>) -> Result<Self, AvatarError> {
+        match path {
+            Some(p) => Self::load(p),
+            None => Self::mannequin(),
+        }
+    }
 }
 
 #[cfg(test)]

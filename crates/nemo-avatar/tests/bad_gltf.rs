@@ -9,9 +9,9 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use nemo_avatar::avatar::Avatar;
+use nemo_avatar::retarget::Retargeter;
 use nemo_core::skeleton::Skeleton;
-use nemo_viewer::avatar::Avatar;
-use nemo_viewer::retarget::Retargeter;
 
 fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad-input")
@@ -65,7 +65,7 @@ fn pose_rest(path: &Path) -> Result<(), String> {
     let skeleton = Skeleton::neutral();
     let r = Retargeter::new(&avatar, &skeleton).map_err(|e| e.to_string())?;
     let rest = skeleton.rest_positions_m();
-    let mut out = nemo_viewer::retarget::SkinPose::default();
+    let mut out = nemo_avatar::retarget::SkinPose::default();
     r.pose(&[glam::Quat::IDENTITY; nemo_core::skeleton::JOINT_COUNT], rest[0], &rest, &mut out);
     match out.skinning.iter().all(|m| m.is_finite()) {
         true => Ok(()),

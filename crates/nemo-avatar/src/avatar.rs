@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3, Vec4};
 
 /// The name the generated mannequin goes by (it has no file).
-pub const MANNEQUIN_NAME: &str = "nemo-mannequin.glb";
 
 /// A glTF file that cannot be used as an avatar.
 #[derive(Debug, thiserror::Error)]
@@ -48,6 +47,14 @@ pub struct AvatarJoint {
     pub inverse_bind: Mat4,
     /// The glTF node index (VRM's humanoid tables name nodes).
     pub node: usize,
+    /// The node's own local transform in the file (its parent node's space): what an engine's
+    /// bone hierarchy holds at rest.
+    pub rest_local: Mat4,
+    /// The rest transform from `parent`'s frame to this node's parent node's frame — identity
+    /// when the parent node is that joint, the non-joint nodes in between otherwise; for a
+    /// joint with no joint ancestor, its parent node's global transform in the scene (an
+    /// `Armature` node's axis change and scale). Posed locals are taken against it.
+    pub above: Mat4,
 }
 
 /// The skin's joints, in the skin's order (vertex joint indices refer to it).
@@ -79,20 +86,6 @@ impl Avatar {
     pub fn load(path: &Path) -> Result<Self, AvatarError> {
         let bytes = std::fs::read(path).map_err(|source| AvatarError::Read { path: path.to_path_buf(), source })?;
         Self::from_bytes(&bytes, path)
-    }
-
-    /// The generated default avatar ([`crate::mannequin`]) on NeMo-22's neutral body.
-    pub fn mannequin() -> Result<Self, AvatarError> {
-        let skeleton = nemo_core::skeleton::Skeleton::neutral();
-        Self::from_bytes(&crate::mannequin::mannequin_glb(&skeleton), Path::new(MANNEQUIN_NAME))
-    }
-
-    /// The avatar at `path`, or the generated mannequin when there is none.
-    pub fn load_or_mannequin(path: Option<&Path>) -> Result<Self, AvatarError> {
-        match path {
-            Some(p) => Self::load(p),
-            None => Self::mannequin(),
-        }
     }
 
     /// Parse glTF bytes; `path` names the file in errors and locates external buffers.
@@ -297,6 +290,7 @@ fn skeleton_of<'a>(
             .map_err(|m| format!("skin {}: {m}", skin.index()))?;
     }
     let node_count = document.nodes().len();
+    let local: Vec<Mat4> = document.nodes().map(|n| Mat4::from_cols_array_2d(&n.transform().matrix())).collect();
     let mut parent_node = vec![None; node_count];
     for node in document.nodes() {
         for child in node.children() {
@@ -348,12 +342,18 @@ fn skeleton_of<'a>(
         }
         let mut ancestor = parent_node[node.index()];
         let mut parent = None;
+        // Built from the parent node upwards: `above = local[top] · … · local[parent node]`.
+        let mut above = Mat4::IDENTITY;
         while let Some(a) = ancestor {
             if let Some(p) = skin_index_of_node(a) {
                 parent = Some(p);
                 break;
             }
+            above = local[a] * above;
             ancestor = parent_node[a];
+        }
+        if !above.is_finite() || !local[node.index()].is_finite() {
+            return Err(format!("skin {}: the node transforms above joint {i} are not finite", skin.index()));
         }
         raw.push(AvatarJoint {
             name: node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index())),
@@ -361,6 +361,8 @@ fn skeleton_of<'a>(
             mesh_from_joint_bind: inverse_bind.inverse(),
             inverse_bind,
             node: node.index(),
+            rest_local: local[node.index()],
+            above,
         });
     }
     Ok(AvatarSkeleton { joints: raw })
