@@ -17,4 +17,10 @@ if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 && command -v apt-
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
     mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null
 fi
+# The Khronos glTF Validator, which checks nemo's glTF exports (scripts/check_exports.sh).
+if [[ ! -d .cache/gltf-validator/node_modules/gltf-validator ]]; then
+  command -v npm >/dev/null || { echo "setup: npm (node 20) is needed for the glTF validator" >&2; exit 1; }
+  mkdir -p .cache/gltf-validator
+  npm install --silent --no-audit --no-fund --prefix .cache/gltf-validator gltf-validator@2.0.0-dev.3.10
+fi
 cargo build --release --quiet -p nemo-cli

@@ -9,5 +9,7 @@ if cargo fmt --version >/dev/null 2>&1; then
 fi
 echo "== cargo test =="
 cargo test --workspace --release
+echo "== exports through the Khronos glTF Validator =="
+bash scripts/check_exports.sh
 echo "== pytest =="
 .venv/bin/python -m pytest -q python/tests

@@ -5,15 +5,9 @@
 //! and leaves the character's own bone transforms in [`AvatarDriver::pose`]: per skin joint,
 //! its local translation, rotation and scale in its glTF parent node's space — what an engine
 //! writes into the node hierarchy it spawned from the same file.
-//!
-//! Locals are taken against the file's own hierarchy: a posed joint's scene transform is
-//! `nemo_from_mesh⁻¹ · world_from_joint` (the retargeter's calibration undone), and its local
-//! is `(G_parent · above)⁻¹ · G` with `above` the rest transform of any non-joint nodes between
-//! (`AvatarJoint::above`), so an `Armature` node's axis change and centimetre scale stay where
-//! the file put them. Bones keep their lengths (the retargeter poses by rotations), so each
-//! non-root local translation equals the file's rest translation to float precision.
+//! How the locals are taken: [`crate::rig`].
 
-use glam::{Mat4, Quat, Vec3};
+use glam::Mat4;
 use nemo_core::headset::HmdFrame;
 use nemo_core::log::{OnlineResampler, Rejected};
 use nemo_core::model::{BodyPose, FaultCounts, HmdNemo, SettingError, UserHeight};
@@ -21,38 +15,8 @@ use nemo_fit::refine::{FitMode, RefinedSession};
 
 use crate::avatar::Avatar;
 use crate::retarget::{Reach, RetargetError, Retargeter, SkinPose};
-
-/// One bone's local transform in its glTF parent node's space (glTF: Y up, metres of the file).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BoneTransform {
-    pub translation: Vec3,
-    pub rotation: Quat,
-    pub scale: Vec3,
-}
-
-impl BoneTransform {
-    fn from_matrix(m: &Mat4) -> Self {
-        let (scale, rotation, translation) = m.to_scale_rotation_translation();
-        Self { translation, rotation: rotation.normalize(), scale }
-    }
-
-    pub fn matrix(&self) -> Mat4 {
-        Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
-    }
-}
-
-/// The character's pose for one 60 Hz frame.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct AvatarPose {
-    /// Per skin joint (the skin's order, `Avatar::skeleton.joints`): its local transform.
-    /// Unmapped bones (fingers, twist bones) come out at their calibrated rest.
-    pub bones: Vec<BoneTransform>,
-    /// Per skin joint: its transform in the glTF scene (what `bones` compose to).
-    pub scene_from_joint: Vec<Mat4>,
-    /// The 60 Hz frame's time [s] (the input's clock through `push`; frames counted at 60 Hz
-    /// from 0 through `step`).
-    pub time_s: f64,
-}
+use crate::rig::CharacterRig;
+pub use crate::rig::{AvatarPose, BoneTransform};
 
 /// Why a driver cannot be built or set.
 #[derive(Debug, thiserror::Error)]
@@ -68,8 +32,7 @@ pub enum DriverError {
 pub struct AvatarDriver<'m> {
     session: RefinedSession<'m>,
     resampler: OnlineResampler,
-    retargeter: Retargeter,
-    avatar: Avatar,
+    rig: CharacterRig,
     skin: SkinPose,
     pose: AvatarPose,
     frames: u64,
@@ -82,12 +45,11 @@ impl<'m> AvatarDriver<'m> {
     /// A driver for `avatar` (anything the retargeter accepts), refining with `fit`.
     pub fn new(model: &'m HmdNemo, avatar: &Avatar, fit: FitMode) -> Result<Self, DriverError> {
         let session = RefinedSession::new(model, fit);
-        let retargeter = Retargeter::new(avatar, session.session().skeleton())?;
+        let rig = CharacterRig::new(avatar, session.session().skeleton())?;
         let mut driver = Self {
             session,
             resampler: OnlineResampler::new(DRIVER_RATE_HZ),
-            retargeter,
-            avatar: avatar.clone(),
+            rig,
             skin: SkinPose::default(),
             pose: AvatarPose::default(),
             frames: 0,
@@ -113,7 +75,7 @@ impl<'m> AvatarDriver<'m> {
     /// Whether the arms bend so the hands land on the tracked hands (default) or keep the
     /// character's own arm lengths.
     pub fn set_reach(&mut self, reach: Reach) {
-        self.retargeter.reach = reach;
+        self.rig.retargeter.reach = reach;
     }
 
     /// Split each frame's products over `threads` (same bits at any count).
@@ -166,12 +128,17 @@ impl<'m> AvatarDriver<'m> {
         &self.skin
     }
 
+    /// The character's rig (what an exporter of this driver's poses needs).
+    pub fn rig(&self) -> &CharacterRig {
+        &self.rig
+    }
+
     pub fn retargeter(&self) -> &Retargeter {
-        &self.retargeter
+        &self.rig.retargeter
     }
 
     pub fn avatar(&self) -> &Avatar {
-        &self.avatar
+        &self.rig.avatar
     }
 
     pub fn faults(&self) -> FaultCounts {
@@ -186,12 +153,7 @@ impl<'m> AvatarDriver<'m> {
 
     /// The scene transform of the calibration: `nemo = scale · rotation · scene + offset`.
     pub fn nemo_from_scene(&self) -> Mat4 {
-        let r = &self.retargeter;
-        Mat4::from_scale_rotation_translation(
-            Vec3::splat(r.scale),
-            r.nemo_from_mesh_rotation,
-            r.nemo_from_mesh_offset_m,
-        )
+        self.rig.nemo_from_scene()
     }
 
     fn advance(&mut self, frame: &HmdFrame, time_s: f64) {
@@ -201,9 +163,7 @@ impl<'m> AvatarDriver<'m> {
     }
 
     fn recalibrate(&mut self) -> Result<(), RetargetError> {
-        let reach = self.retargeter.reach;
-        self.retargeter = Retargeter::new(&self.avatar, self.session.session().skeleton())?;
-        self.retargeter.reach = reach;
+        self.rig.recalibrate(self.session.session().skeleton())?;
         let body = *self.session.pose();
         let time_s = self.pose.time_s;
         self.retarget(&body, time_s);
@@ -211,24 +171,7 @@ impl<'m> AvatarDriver<'m> {
     }
 
     fn retarget(&mut self, body: &BodyPose, time_s: f64) {
-        self.retargeter.pose_body(body, &mut self.skin);
-        let scene_from_nemo = self.nemo_from_scene().inverse();
-        let joints = &self.avatar.skeleton.joints;
-        let n = joints.len();
-        self.pose.scene_from_joint.resize(n, Mat4::IDENTITY);
-        self.pose
-            .bones
-            .resize(n, BoneTransform { translation: Vec3::ZERO, rotation: Quat::IDENTITY, scale: Vec3::ONE });
-        for (i, world) in self.skin.world_from_joint.iter().enumerate().take(n) {
-            self.pose.scene_from_joint[i] = scene_from_nemo * *world;
-        }
-        for (i, joint) in joints.iter().enumerate() {
-            let parent_frame = match joint.parent {
-                Some(p) => self.pose.scene_from_joint[p] * joint.above,
-                None => joint.above,
-            };
-            self.pose.bones[i] = BoneTransform::from_matrix(&(parent_frame.inverse() * self.pose.scene_from_joint[i]));
-        }
+        self.rig.pose(body, &mut self.skin, &mut self.pose);
         self.pose.time_s = time_s;
     }
 }

@@ -4,20 +4,25 @@
 //! - [`retarget`]: NeMo-22 onto any humanoid skin (bone presets, T/A-pose calibration, the
 //!   hands onto the wrists).
 //! - [`mannequin`]: the generated default avatar, on NeMo-22's own bones.
+//! - [`rig`]: a NeMo-22 body → the character's own bone locals, in the file's hierarchy.
 //! - [`driver`]: [`driver::AvatarDriver`], the one type an engine holds per character:
 //!   headset frames in at any rate, the character's bone transforms out at 60 Hz.
 //! - [`live`]: `.nemolog` frame lines over UDP through `nemo_core::log::OnlineResampler`.
+//! - [`export`]: the motion as a glTF animation on the character, and as BVH; streamed.
 //! - [`glb`]: a glTF binary writer (the mannequin and the tests use it).
 //!
 //! Layering inside the crate (no cycles): `glb`, `avatar` ← `retarget` ← `mannequin`
-//! (`Avatar::mannequin` lives there) ← `driver`.
+//! (`Avatar::mannequin` lives there);
+//! `retarget` ← `rig` ← `driver`, `export`.
 
 pub mod avatar;
 pub mod driver;
+pub mod export;
 pub mod glb;
 pub mod live;
 pub mod mannequin;
 pub mod retarget;
+pub mod rig;
 
 /// Find a repository file from the working directory or from this crate's source tree, so
 /// binaries and tests find the demo logs and weights from anywhere inside a checkout.

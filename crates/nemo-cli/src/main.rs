@@ -5,6 +5,7 @@ mod eval;
 mod faults;
 mod log;
 mod prepare;
+mod progress;
 mod render;
 mod run;
 

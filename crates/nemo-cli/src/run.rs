@@ -1,5 +1,6 @@
 //! `nemo run`: a tracking log through HMD-NeMo, one frame at a time, as an engine would; the
-//! body per frame as JSON Lines, and the metrics when the log carries ground truth.
+//! body per frame as JSON Lines, as a glTF animation on a character or as BVH (`--out`'s
+//! extension picks), and the metrics when the log carries ground truth.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -7,8 +8,14 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use glam::{Quat, Vec3};
+use nemo_avatar::avatar::Avatar;
+use nemo_avatar::export::bvh::BvhWriter;
+use nemo_avatar::export::gltf::GltfWriter;
+use nemo_avatar::mannequin::mannequin_glb;
+use nemo_avatar::retarget::SkinPose;
+use nemo_avatar::rig::{AvatarPose, CharacterRig};
 use nemo_core::dataset::CANONICAL_FPS;
-use nemo_core::log::{read_log, resample};
+use nemo_core::log::{TrackingLog, read_log, resample};
 use nemo_core::metrics::{markdown_table, mean_over_sequences, sequence_metrics};
 use nemo_core::model::HmdNemo;
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
@@ -22,9 +29,18 @@ pub struct Args {
     /// The tracking log (.nemolog), any rate: resampled to 60 Hz.
     #[arg(long)]
     log: PathBuf,
-    /// The body per frame: JSON Lines `{t, root, rotations[22] (x, y, z, w), joints[22]}`.
+    /// Where the motion goes, by extension: `.jsonl` (JSON Lines `{t, root, rotations[22]
+    /// (x, y, z, w), joints[22]}`), `.glb` / `.gltf` (the avatar with the motion as a glTF
+    /// animation, 60 Hz LINEAR), `.bvh` (NeMo-22 on the user's scaled bones, centimetres, ZXY).
     #[arg(long)]
     out: PathBuf,
+    /// The character a `.glb`/`.gltf` export animates (any humanoid .glb or .vrm); default the
+    /// generated mannequin.
+    #[arg(long)]
+    avatar: Option<PathBuf>,
+    /// With a glTF export: the log's motion capture as a second animation (needs ground truth).
+    #[arg(long)]
+    with_ground_truth: bool,
     /// Threads for each frame's products (the same bits at any count).
     #[arg(long, default_value_t = 1)]
     threads: usize,
@@ -40,6 +56,117 @@ pub struct Args {
     /// ground truth (`nemo eval`'s keys).
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+/// Where `nemo run` writes the motion (by `--out`'s extension).
+enum Output {
+    Jsonl(std::io::BufWriter<std::fs::File>, PathBuf),
+    Gltf { writer: GltfWriter, rig: CharacterRig, skin: SkinPose, pose: AvatarPose, ground_truth: bool },
+    Bvh(BvhWriter),
+}
+
+impl Output {
+    fn create(args: &Args, log: &TrackingLog, name: &str, skeleton: &Skeleton) -> Result<Self> {
+        let ext = args.out.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+        if args.with_ground_truth && !matches!(ext.as_str(), "glb" | "gltf") {
+            anyhow::bail!(
+                "--with-ground-truth adds an animation to a .glb or .gltf export, not to {}",
+                args.out.display()
+            );
+        }
+        if args.avatar.is_some() && !matches!(ext.as_str(), "glb" | "gltf") {
+            anyhow::bail!("--avatar is for a .glb or .gltf export, not {}", args.out.display());
+        }
+        Ok(match ext.as_str() {
+            "glb" | "gltf" => {
+                let (bytes, avatar) = match &args.avatar {
+                    Some(path) => {
+                        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+                        let avatar = Avatar::from_bytes(&bytes, path)?;
+                        (bytes, avatar)
+                    }
+                    None => (mannequin_glb(&Skeleton::neutral()), Avatar::mannequin()?),
+                };
+                let rig = CharacterRig::new(&avatar, skeleton)?;
+                let ground_truth = args.with_ground_truth;
+                if ground_truth && !log.has_ground_truth() {
+                    anyhow::bail!("{}: --with-ground-truth, but the log has no ground truth", args.log.display());
+                }
+                let mut names = vec![name.to_string()];
+                if ground_truth {
+                    names.push(format!("{name} (motion capture)"));
+                }
+                let writer = GltfWriter::create(&args.out, &bytes, &rig, &names)?;
+                Self::Gltf { writer, rig, skin: SkinPose::default(), pose: AvatarPose::default(), ground_truth }
+            }
+            "bvh" => Self::Bvh(BvhWriter::create(&args.out, skeleton, log.frames.len(), f64::from(CANONICAL_FPS))?),
+            "jsonl" | "json" | "ndjson" => Self::Jsonl(
+                std::io::BufWriter::new(
+                    std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?,
+                ),
+                args.out.clone(),
+            ),
+            other => anyhow::bail!(
+                "{}: unknown output format '.{other}': use .jsonl (bodies), .glb or .gltf (animation), .bvh",
+                args.out.display()
+            ),
+        })
+    }
+
+    fn frame(
+        &mut self,
+        k: usize,
+        time_s: f64,
+        body: &nemo_core::model::BodyPose,
+        ground_truth: Option<&nemo_core::motion::Pose>,
+        neutral: &Skeleton,
+    ) -> Result<()> {
+        match self {
+            Self::Jsonl(out, path) => {
+                let line = serde_json::json!({
+                    "t": time_s,
+                    "root": body.root_m.to_array(),
+                    "rotations": body.local_rotations.iter().map(|r| q(*r)).collect::<Vec<_>>(),
+                    "joints": body.joints_m.iter().map(|p| p.to_array()).collect::<Vec<_>>(),
+                });
+                writeln!(out, "{line}").with_context(|| format!("cannot write {}", path.display()))?;
+            }
+            Self::Gltf { writer, rig, skin, pose, ground_truth: with_gt } => {
+                rig.pose(body, skin, pose);
+                pose.time_s = k as f64 / f64::from(CANONICAL_FPS);
+                writer.push(0, pose)?;
+                if *with_gt {
+                    let gt = ground_truth.with_context(|| format!("frame {k} has no ground truth"))?;
+                    let mut truth = nemo_core::model::rest_pose(neutral);
+                    truth.local_rotations = gt.local_rotations;
+                    truth.root_m = gt.root_m;
+                    truth.joints_m = gt.world(neutral).map(|j| j.position_m);
+                    rig.pose(&truth, skin, pose);
+                    pose.time_s = k as f64 / f64::from(CANONICAL_FPS);
+                    writer.push(1, pose)?;
+                }
+            }
+            Self::Bvh(w) => w.frame(&body.local_rotations, body.root_m)?,
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<()> {
+        match self {
+            Self::Jsonl(mut out, path) => out.flush().with_context(|| format!("cannot write {}", path.display()))?,
+            Self::Gltf { writer, .. } => {
+                let s = writer.finish()?;
+                for (name, frames, channels) in s.animations {
+                    println!("animation '{name}': {frames} frames at 60 Hz, {channels} channels");
+                }
+            }
+            Self::Bvh(w) => {
+                w.finish()?;
+                println!("BVH: NeMo-22, centimetres, Y up, ZXY rotation channels");
+            }
+        }
+        Ok(())
+    }
 }
 
 fn q(v: Quat) -> [f32; 4] {
@@ -79,31 +206,28 @@ impl Digest {
 pub fn run(args: &Args) -> Result<()> {
     let model = HmdNemo::load(&args.weights)?;
     let log = resample(&read_log(&args.log)?, f64::from(CANONICAL_FPS))?;
+    anyhow::ensure!(!log.frames.is_empty(), "{}: the log has no frames", args.log.display());
     let skeleton = Skeleton::neutral();
     let mut session = RefinedSession::new(&model, args.fit);
     session.session_mut().set_threads(args.threads)?;
     let mut digest = Digest::default();
     let mut fit_seconds = Vec::with_capacity(log.frames.len());
-    let mut out = std::io::BufWriter::new(
-        std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?,
-    );
+    let name = args.log.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "nemo".into());
+    let mut out = Output::create(args, &log, &name, session.session().skeleton())?;
     let (mut rotations, mut joints): (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>) = (Vec::new(), Vec::new());
+    let bar = crate::progress::frames_bar(log.frames.len(), "run");
     let started = Instant::now();
-    for frame in &log.frames {
+    for (k, frame) in log.frames.iter().enumerate() {
         let body = *session.step(&frame.hmd);
         digest.body(&body);
         fit_seconds.push(session.last_fit_seconds());
         rotations.push(body.local_rotations);
         joints.push(body.joints_m);
-        let line = serde_json::json!({
-            "t": frame.time_s,
-            "root": body.root_m.to_array(),
-            "rotations": body.local_rotations.iter().map(|r| q(*r)).collect::<Vec<_>>(),
-            "joints": body.joints_m.iter().map(|p| p.to_array()).collect::<Vec<_>>(),
-        });
-        writeln!(out, "{line}")?;
+        out.frame(k, frame.time_s, &body, frame.ground_truth.as_ref(), &skeleton)?;
+        bar.inc(1);
     }
-    out.flush()?;
+    bar.finish_and_clear();
+    out.finish()?;
     if args.digest {
         println!("digest: {} over {} frames", digest.hex(), log.frames.len());
     }
