@@ -128,6 +128,11 @@ impl<'m> AvatarDriver<'m> {
         &self.skin
     }
 
+    /// The NeMo-22 body the session poses (scaled to the user's height).
+    pub fn skeleton(&self) -> &nemo_core::skeleton::Skeleton {
+        self.session.session().skeleton()
+    }
+
     /// The character's rig (what an exporter of this driver's poses needs).
     pub fn rig(&self) -> &CharacterRig {
         &self.rig

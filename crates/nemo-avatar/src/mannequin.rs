@@ -54,7 +54,8 @@ impl Surface {
             for s in 0..SEGMENTS as u32 {
                 let a = first + r * row + s;
                 let b = a + row;
-                self.indices.extend_from_slice(&[a, b, a + 1, a + 1, b, b + 1]);
+                // Counter-clockwise seen from outside (glTF's front faces).
+                self.indices.extend_from_slice(&[a, a + 1, b, a + 1, b + 1, b]);
             }
         }
     }
@@ -297,6 +298,31 @@ mod tests {
     use super::*;
     use crate::avatar::Avatar;
     use crate::retarget::{Reach, Retargeter, SkinPose};
+
+    /// glTF's front faces are counter-clockwise: each triangle's winding normal must point
+    /// where its vertex normals do, or Blender and engines that cull back faces show the
+    /// inside of the mannequin (it rendered black in Blender until this was checked).
+    #[test]
+    fn triangles_wind_counter_clockwise_around_their_normals() {
+        let avatar = Avatar::from_bytes(&mannequin_glb(&Skeleton::neutral()), Path::new("mannequin.glb"))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let (mut front, mut back) = (0, 0);
+        for t in avatar.indices.chunks_exact(3) {
+            let v = |k: usize| &avatar.vertices[t[k] as usize];
+            let p = |k: usize| Vec3::from_array(v(k).position_m);
+            let winding = (p(1) - p(0)).cross(p(2) - p(0));
+            if winding.length() < 1e-8 {
+                continue; // slivers under 0.005 mm² at the poles and cap rims: no direction
+            }
+            let normal: Vec3 = (0..3).map(|k| Vec3::from_array(v(k).normal)).sum();
+            if winding.dot(normal) > 0.0 {
+                front += 1
+            } else {
+                back += 1;
+            }
+        }
+        assert_eq!(back, 0, "{back} triangles wind clockwise ({front} counter-clockwise)");
+    }
 
     #[test]
     fn the_mannequin_is_a_valid_skinned_humanoid_on_nemo_22_bones() {

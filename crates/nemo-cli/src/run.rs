@@ -221,8 +221,11 @@ pub fn run(args: &Args) -> Result<()> {
         let body = *session.step(&frame.hmd);
         digest.body(&body);
         fit_seconds.push(session.last_fit_seconds());
-        rotations.push(body.local_rotations);
-        joints.push(body.joints_m);
+        if log.has_ground_truth() {
+            // Kept only for the metrics: a log without ground truth streams in bounded memory.
+            rotations.push(body.local_rotations);
+            joints.push(body.joints_m);
+        }
         out.frame(k, frame.time_s, &body, frame.ground_truth.as_ref(), &skeleton)?;
         bar.inc(1);
     }

@@ -49,6 +49,8 @@ pub struct LiveState {
 pub enum Choosing {
     Log,
     Avatar,
+    /// Where to export the loaded log (a save dialog).
+    Export,
 }
 
 impl Choosing {
@@ -58,6 +60,7 @@ impl Choosing {
         match self {
             Self::Log => ext.as_deref() == Some("nemolog"),
             Self::Avatar => matches!(ext.as_deref(), Some("glb" | "gltf" | "vrm")),
+            Self::Export => matches!(ext.as_deref(), Some("glb" | "gltf" | "bvh")),
         }
     }
 }
@@ -152,14 +155,19 @@ impl ViewerState {
     /// Show the open-file dialog for logs or avatars, starting in the folder of the last one.
     pub fn browse(&mut self, choosing: Choosing) {
         let start = match choosing {
-            Choosing::Log => PathBuf::from(self.open_path.trim()),
+            Choosing::Log | Choosing::Export => PathBuf::from(self.open_path.trim()),
             Choosing::Avatar => self.avatar.path.clone(),
         };
         let folder = start.parent().filter(|p| p.is_dir()).map(Path::to_path_buf);
-        let mut dialog = egui_file::FileDialog::open_file()
+        let dialog = match choosing {
+            Choosing::Export => egui_file::FileDialog::save_file().default_filename("body.glb"),
+            _ => egui_file::FileDialog::open_file(),
+        };
+        let mut dialog = dialog
             .title(match choosing {
                 Choosing::Log => "Open a tracking log (.nemolog)",
                 Choosing::Avatar => "Open a humanoid avatar (.glb, .gltf, .vrm)",
+                Choosing::Export => "Export the motion (.glb or .gltf: animation on the avatar; .bvh: NeMo-22)",
             })
             .show_files_filter(Box::new(move |p: &Path| choosing.accepts(p)))
             .show_rename(false)
@@ -181,6 +189,7 @@ impl ViewerState {
             let _ = match choosing {
                 Choosing::Log => self.open_log(&path),
                 Choosing::Avatar => self.open_avatar(&path),
+                Choosing::Export => self.export(&path),
             };
         } else if closed {
             self.file_dialog = None;
@@ -193,6 +202,25 @@ impl ViewerState {
             (Some(live), _) => Some(live.engine.skeleton()),
             (None, Some(p)) => Some(p.skeleton()),
             _ => None,
+        }
+    }
+
+    /// Export the loaded log with the current settings and avatar (the status line says how it
+    /// went).
+    pub fn export(&mut self, path: &Path) -> Result<()> {
+        let result = match &self.player {
+            Some(p) => crate::export::export_log(p, &self.avatar, path),
+            None => Err(anyhow::anyhow!("no log loaded to export")),
+        };
+        match result {
+            Ok(summary) => {
+                self.status = summary;
+                Ok(())
+            }
+            Err(e) => {
+                self.status = format!("{e:#}");
+                Err(e)
+            }
         }
     }
 
@@ -427,9 +455,15 @@ impl ViewerState {
                 let _ = self.open_log(&path);
             }
         });
-        if ui.button("Browse…").on_hover_text("choose a .nemolog").clicked() {
-            self.browse(Choosing::Log);
-        }
+        ui.horizontal(|ui| {
+            if ui.button("Browse…").on_hover_text("choose a .nemolog").clicked() {
+                self.browse(Choosing::Log);
+            }
+            let export = ui.add_enabled(self.player.is_some(), egui::Button::new("Export…"));
+            if export.on_hover_text("write the log's motion as .glb / .gltf (on this avatar) or .bvh, with the current fit and scenario").clicked() {
+                self.browse(Choosing::Export);
+            }
+        });
         ui.label("or drop a .nemolog (or an avatar .glb) on the window");
         if let Some(live) = &mut self.live {
             ui.separator();

@@ -10,6 +10,7 @@
 #[cfg(feature = "app")]
 pub mod app;
 pub mod engine;
+pub mod export;
 #[cfg(feature = "app")]
 pub mod headless;
 pub mod playback;

@@ -252,3 +252,37 @@ fn ui_browse_opens_a_dialog_and_an_avatar_file_replaces_the_avatar() {
     assert!((h.state().avatar.bounds_m().1.y - after).abs() < 1e-6, "a failed load must keep the avatar");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Export… with the loaded log and settings: a glTF the avatar loader re-reads with one
+/// animation over every frame, and a BVH nemo's reader re-reads with every frame; the player
+/// stays where it was.
+#[test]
+fn export_writes_the_loaded_log_as_gltf_and_bvh_with_the_current_settings() {
+    let model = load_model(&repo("weights/nemo.pt")).unwrap_or_else(|e| panic!("{e}"));
+    let avatar = Avatar::mannequin().unwrap_or_else(|e| panic!("{e}"));
+    let mut state = ViewerState::new(model, avatar).unwrap_or_else(|e| panic!("{e}"));
+    state.open_log(&repo("demo/walk-ht.nemolog")).unwrap_or_else(|e| panic!("{e}"));
+    let frames = state.player.as_ref().map(|p| p.len()).unwrap_or_default();
+    if let Some(p) = state.player.as_mut() {
+        p.seek(100);
+    }
+    let dir = std::env::temp_dir().join(format!("nemo-viewer-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let glb = dir.join("walk.glb");
+    state.export(&glb).unwrap_or_else(|e| panic!("{e}"));
+    assert!(state.status.contains(&format!("exported {frames} frames")), "{}", state.status);
+    assert_eq!(state.player.as_ref().map(|p| p.index()), Some(100), "export moved the player");
+    let bytes = std::fs::read(&glb).unwrap_or_else(|e| panic!("{e}"));
+    Avatar::from_bytes(&bytes, &glb).unwrap_or_else(|e| panic!("{e}"));
+    let doc = gltf::Gltf::from_slice(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    let anim = doc.animations().next().unwrap_or_else(|| panic!("no animation"));
+    assert_eq!(anim.name(), Some("walk-ht"));
+    assert!(anim.samplers().all(|s| s.input().count() == frames));
+    let bvh = dir.join("walk.bvh");
+    state.export(&bvh).unwrap_or_else(|e| panic!("{e}"));
+    let read = nemo_core::bvh::read_bvh(&bvh).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(read.frame_count(), frames);
+    let bad = state.export(&dir.join("walk.fbx")).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(bad.contains("walk.fbx") && bad.contains(".bvh"), "{bad}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
