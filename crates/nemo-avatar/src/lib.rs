@@ -8,6 +8,7 @@
 //! - [`driver`]: [`driver::AvatarDriver`], the one type an engine holds per character:
 //!   headset frames in at any rate, the character's bone transforms out at 60 Hz.
 //! - [`live`]: `.nemolog` frame lines over UDP through `nemo_core::log::OnlineResampler`.
+//! - [`osc`]: the body as VRChat's OSC trackers (Unity's frame and Euler order).
 //! - [`export`]: the motion as a glTF animation on the character, and as BVH; streamed.
 //! - [`glb`]: a glTF binary writer (the mannequin and the tests use it).
 //!
@@ -21,6 +22,7 @@ pub mod export;
 pub mod glb;
 pub mod live;
 pub mod mannequin;
+pub mod osc;
 pub mod retarget;
 pub mod rig;
 

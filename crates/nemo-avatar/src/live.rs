@@ -20,6 +20,8 @@ pub struct LiveStats {
     pub frames_out: u64,
     /// The latest problem, for the status line.
     pub last_error: Option<String>,
+    /// When the latest accepted datagram arrived (what the frames it completed are late by).
+    pub last_arrival: Option<std::time::Instant>,
 }
 
 /// A bound socket and its resampler.
@@ -47,8 +49,25 @@ impl LiveReceiver {
         self.socket.local_addr()
     }
 
+    /// Wait up to `timeout` for a datagram, then read every one waiting: the 60 Hz frames they
+    /// completed, oldest first (none on a timeout), each with when the datagram that completed
+    /// it arrived. For a headless loop; `poll` never waits.
+    pub fn wait(&mut self, timeout: std::time::Duration) -> Vec<(ResampledFrame, std::time::Instant)> {
+        let mut peek = [0u8; 1];
+        let _ = self.socket.set_nonblocking(false);
+        let _ = self.socket.set_read_timeout(Some(timeout.max(std::time::Duration::from_micros(100))));
+        // `peek_from` blocks until a datagram is there without consuming it.
+        let _ = self.socket.peek_from(&mut peek);
+        let _ = self.socket.set_nonblocking(true);
+        self.read_waiting()
+    }
+
     /// Read every datagram waiting and return the 60 Hz frames they completed, oldest first.
     pub fn poll(&mut self) -> Vec<ResampledFrame> {
+        self.read_waiting().into_iter().map(|(f, _)| f).collect()
+    }
+
+    fn read_waiting(&mut self) -> Vec<(ResampledFrame, std::time::Instant)> {
         let mut out = Vec::new();
         loop {
             let (n, from) = match self.socket.recv_from(&mut self.buffer) {
@@ -59,6 +78,7 @@ impl LiveReceiver {
                     break;
                 }
             };
+            let arrived = std::time::Instant::now();
             self.stats.packets += 1;
             let origin = format!("udp {from} packet {}", self.stats.packets);
             let frame = std::str::from_utf8(&self.buffer[..n])
@@ -66,7 +86,10 @@ impl LiveReceiver {
                 .and_then(|text| parse_frame_line(text, &origin).map_err(|e| e.to_string()));
             match frame {
                 Ok(frame) => match self.resampler.push(frame.time_s, frame.hmd) {
-                    Ok(_) => out.extend(self.resampler.drain()),
+                    Ok(_) => {
+                        self.stats.last_arrival = Some(arrived);
+                        out.extend(self.resampler.drain().map(|f| (f, arrived)));
+                    }
                     Err(e) => {
                         self.stats.out_of_order += 1;
                         self.stats.last_error = Some(format!("{origin}: {e}"));

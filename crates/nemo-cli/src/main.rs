@@ -3,6 +3,7 @@
 mod bench;
 mod eval;
 mod faults;
+mod live;
 mod log;
 mod prepare;
 mod progress;
@@ -25,8 +26,12 @@ struct Cli {
 enum Command {
     /// Retarget every clip of a split onto NeMo-22 and write the training tensors.
     Prepare(prepare::Args),
-    /// Run a tracking log through HMD-NeMo frame by frame; metrics when it has ground truth.
+    /// Run a tracking log through HMD-NeMo frame by frame; metrics when it has ground truth;
+    /// the motion as JSON Lines, a glTF animation or BVH.
     Run(run::Args),
+    /// A headset stream (UDP, or a log replayed in real time) to full-body trackers over OSC,
+    /// as VRChat reads them.
+    Live(live::Args),
     /// Evaluate weights on a split on the Rust path (the Python evaluation's metrics).
     Eval(eval::Args),
     /// Time one avatar's per-frame step against the memory-bandwidth floor.
@@ -54,6 +59,7 @@ fn main() -> ExitCode {
         Command::RenderSkeleton { clip, frame, out } => render::run(&clip, frame, &out),
         Command::Log(command) => log::run(&command),
         Command::Run(args) => run::run(&args),
+        Command::Live(args) => live::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Bench(args) => bench::run(&args),
     };

@@ -20,6 +20,7 @@ use crate::render::{FrameData, OrbitCamera, SceneRenderer};
 use crate::view::{HandTarget, Toggles, build_frame, hand_targets};
 use nemo_avatar::avatar::Avatar;
 use nemo_avatar::live::LiveReceiver;
+use nemo_avatar::osc::{OscSender, Tracker, VRCHAT_OSC_PORT};
 use nemo_avatar::retarget::{Retargeter, SkinPose};
 use nemo_core::model::FaultCounts;
 
@@ -92,6 +93,11 @@ pub struct ViewerState {
     pub file_dialog: Option<(Choosing, egui_file::FileDialog)>,
     /// A new avatar whose GPU meshes the window must rebuild before the next frame.
     pub avatar_changed: bool,
+    /// "Send OSC": each stepped frame's trackers to a receiver (VRChat's OSC Trackers), with
+    /// the settings `nemo live` takes.
+    pub osc: Option<OscSender>,
+    pub osc_target: String,
+    pub osc_trackers: String,
 }
 
 impl ViewerState {
@@ -117,6 +123,9 @@ impl ViewerState {
             render_enabled: false,
             file_dialog: None,
             avatar_changed: false,
+            osc: None,
+            osc_target: format!("127.0.0.1:{VRCHAT_OSC_PORT}"),
+            osc_trackers: "hip,feet".into(),
         })
     }
 
@@ -272,10 +281,53 @@ impl ViewerState {
 
     /// Advance playback by `dt_s` of wall time (steps the network once per 60 Hz frame).
     pub fn advance(&mut self, dt_s: f64) {
-        self.poll_live();
-        let Some(player) = &mut self.player else { return };
+        let stepped = self.poll_live() + self.advance_player(dt_s);
+        if stepped > 0 {
+            self.send_osc();
+        }
+    }
+
+    /// Turn "Send OSC" on with the target and trackers in the side panel (errors go to the
+    /// status line), or off.
+    pub fn set_osc(&mut self, on: bool) -> Result<()> {
+        if !on {
+            self.osc = None;
+            return Ok(());
+        }
+        let result = (|| -> Result<OscSender> {
+            let target: std::net::SocketAddr =
+                self.osc_target.trim().parse().map_err(|e| anyhow::anyhow!("OSC target '{}': {e}", self.osc_target))?;
+            let trackers = Tracker::parse_list(&self.osc_trackers).map_err(|e| anyhow::anyhow!("OSC trackers: {e}"))?;
+            Ok(OscSender::new(target, trackers)?)
+        })();
+        match result {
+            Ok(s) => {
+                self.osc = Some(s);
+                Ok(())
+            }
+            Err(e) => {
+                self.status = format!("{e:#}");
+                Err(e)
+            }
+        }
+    }
+
+    /// The frame on screen to the OSC receiver (once per stepped frame batch: the latest).
+    fn send_osc(&mut self) {
+        let Some(current) = self.current() else { return };
+        if let Some(osc) = &mut self.osc {
+            if let Err(e) = osc.send(&current.output.body, &current.recorded.head) {
+                self.status = e;
+            }
+        }
+    }
+
+    /// Playback frames stepped for `dt_s` of wall time.
+    fn advance_player(&mut self, dt_s: f64) -> usize {
+        let mut stepped = 0;
+        let Some(player) = &mut self.player else { return 0 };
         if !self.playing || self.live.is_some() {
-            return;
+            return 0;
         }
         self.pending_s += dt_s * f64::from(self.speed);
         // A stalled UI must not queue seconds of frames: at most a quarter second per call.
@@ -292,11 +344,14 @@ impl ViewerState {
             } else {
                 player.step_forward();
             }
+            stepped += 1;
         }
+        stepped
     }
 
-    fn poll_live(&mut self) {
-        let Some(live) = &mut self.live else { return };
+    fn poll_live(&mut self) -> usize {
+        let mut stepped = 0;
+        let Some(live) = &mut self.live else { return 0 };
         let frustum = Frustum::default();
         for resampled in live.receiver.poll() {
             let seen = frustum.apply(&resampled.hmd, live.scenario);
@@ -309,7 +364,9 @@ impl ViewerState {
                 ground_truth_m: None,
             });
             live.frames += 1;
+            stepped += 1;
         }
+        stepped
     }
 
     fn sync_retargeter(&mut self) {
@@ -465,6 +522,28 @@ impl ViewerState {
             }
         });
         ui.label("or drop a .nemolog (or an avatar .glb) on the window");
+        ui.separator();
+        let mut on = self.osc.is_some();
+        let toggle = ui.checkbox(&mut on, "Send OSC (VRChat trackers)").on_hover_text(
+            "each frame's trackers as VRChat's OSC Trackers read them: Unity's frame, Euler Z-X-Y degrees",
+        );
+        if toggle.changed() {
+            let _ = self.set_osc(on);
+        }
+        ui.add_enabled_ui(self.osc.is_none(), |ui| {
+            ui.horizontal(|ui| {
+                ui.label("to");
+                ui.add(egui::TextEdit::singleline(&mut self.osc_target).desired_width(130.0));
+            });
+            ui.horizontal(|ui| {
+                ui.label("trackers");
+                ui.add(egui::TextEdit::singleline(&mut self.osc_trackers).desired_width(130.0))
+                    .on_hover_text("any of hip, chest, feet, knees, elbows");
+            });
+        });
+        if let Some(osc) = &self.osc {
+            ui.label(format!("sent {} bundles, {} send errors", osc.sent, osc.send_errors));
+        }
         if let Some(live) = &mut self.live {
             ui.separator();
             ui.heading("Live (UDP)");

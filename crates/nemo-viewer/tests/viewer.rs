@@ -286,3 +286,38 @@ fn export_writes_the_loaded_log_as_gltf_and_bvh_with_the_current_settings() {
     assert!(bad.contains("walk.fbx") && bad.contains(".bvh"), "{bad}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// "Send OSC": while the log plays, each step sends a bundle with the chosen trackers and the
+/// head; a bad target is an error on the status line and sends nothing.
+#[test]
+fn send_osc_streams_the_played_frames_as_vrchat_trackers() {
+    let model = load_model(&repo("weights/nemo.pt")).unwrap_or_else(|e| panic!("{e}"));
+    let avatar = Avatar::mannequin().unwrap_or_else(|e| panic!("{e}"));
+    let mut state = ViewerState::new(model, avatar).unwrap_or_else(|e| panic!("{e}"));
+    state.open_log(&repo("demo/walk-mc.nemolog")).unwrap_or_else(|e| panic!("{e}"));
+    state.osc_target = "not an address".into();
+    assert!(state.set_osc(true).is_err() && state.status.contains("OSC target"), "{}", state.status);
+    let receiver = UdpSocket::bind("127.0.0.1:0").unwrap_or_else(|e| panic!("{e}"));
+    receiver.set_read_timeout(Some(Duration::from_secs(2))).unwrap_or_else(|e| panic!("{e}"));
+    state.osc_target = receiver.local_addr().map(|a| a.to_string()).unwrap_or_default();
+    state.osc_trackers = "hip,feet,knees".into();
+    state.set_osc(true).unwrap_or_else(|e| panic!("{e}"));
+    state.playing = true;
+    for _ in 0..10 {
+        state.advance(1.0 / 60.0);
+    }
+    let mut buf = [0u8; 4096];
+    let (n, _) = receiver.recv_from(&mut buf).unwrap_or_else(|e| panic!("no bundle: {e}"));
+    let (_, packet) = rosc::decoder::decode_udp(&buf[..n]).unwrap_or_else(|e| panic!("{e}"));
+    let rosc::OscPacket::Bundle(bundle) = packet else { panic!("not a bundle") };
+    let addrs: Vec<String> = bundle
+        .content
+        .iter()
+        .filter_map(|p| if let rosc::OscPacket::Message(m) = p { Some(m.addr.clone()) } else { None })
+        .collect();
+    assert_eq!(addrs.len(), 2 * 5 + 2, "{addrs:?}");
+    for want in ["/tracking/trackers/1/position", "/tracking/trackers/6/rotation", "/tracking/trackers/head/rotation"] {
+        assert!(addrs.iter().any(|a| a == want), "{want} missing from {addrs:?}");
+    }
+    assert!(state.osc.as_ref().is_some_and(|o| o.sent >= 9), "{:?}", state.osc.as_ref().map(|o| o.sent));
+}
