@@ -24,3 +24,5 @@ if [[ ! -d .cache/gltf-validator/node_modules/gltf-validator ]]; then
   npm install --silent --no-audit --no-fund --prefix .cache/gltf-validator gltf-validator@2.0.0-dev.3.10
 fi
 cargo build --release --quiet -p nemo-cli
+# The C ABI (target/release/libnemo_capi.{so,a}) and the frames its Python test replays.
+cargo build --release --quiet -p nemo-capi --lib --example replay_frames

@@ -287,6 +287,19 @@ impl<'m> RefinedSession<'m> {
         self.refiner.refine(&network, frame, self.session.skeleton(), scale)
     }
 
+    /// One frame recorded at `time_s` (any clock): `Session::step_at`'s time policy — a frame
+    /// whose time does not move forward is skipped (the body stays), a gap over
+    /// `MAX_STREAM_GAP_S` restarts — then the refinement. Frames 1/60 s apart give `step`'s bits.
+    pub fn step_at(&mut self, time_s: f64, frame: &HmdFrame) -> &BodyPose {
+        let skipped = self.session.faults().skipped_frames;
+        let network = *self.session.step_at(time_s, frame);
+        if self.session.faults().skipped_frames > skipped {
+            return self.refiner.pose();
+        }
+        let scale = self.session.user_scale();
+        self.refiner.refine(&network, frame, self.session.skeleton(), scale)
+    }
+
     /// The network's own body of the last step.
     pub fn network_pose(&self) -> &BodyPose {
         self.session.pose()
