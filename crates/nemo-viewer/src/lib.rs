@@ -19,13 +19,5 @@ pub mod render;
 #[cfg(feature = "app")]
 pub mod view;
 
-/// Find a repository file from the working directory or from this crate's source tree, so the
-/// binary finds its assets and weights from anywhere inside a checkout.
-pub fn repo_path(relative: &str) -> std::path::PathBuf {
-    let here = std::path::PathBuf::from(relative);
-    if here.exists() {
-        return here;
-    }
-    let from_crate = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(relative);
-    if from_crate.exists() { from_crate } else { here }
-}
+/// Find a repository file from the working directory or from the source tree.
+pub use nemo_avatar::repo_path;
