@@ -150,3 +150,40 @@ fn patched_weights(tensor: &str, element: usize, value: f32) -> PathBuf {
     std::fs::write(&path, bytes).unwrap_or_else(|e| panic!("{e}"));
     path
 }
+
+/// `nemo run --out X.glb|.bvh` on inputs it cannot export: an avatar the retargeter refuses,
+/// an unwritable path, an unknown extension — each an error naming it, and no file left.
+#[test]
+fn exports_that_cannot_be_made_are_errors_naming_what_and_leave_nothing() {
+    let dir = std::env::temp_dir().join(format!("nemo-export-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let (weights, log) = (root().join("weights/nemo.pt"), root().join("demo/walk-mc.nemolog"));
+    let run = |out: &Path, extra: &[&std::ffi::OsStr]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "run".as_ref(),
+            "--weights".as_ref(),
+            weights.as_os_str(),
+            "--log".as_ref(),
+            log.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ];
+        args.extend_from_slice(extra);
+        let o = nemo(&args);
+        (o.status.success(), format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
+    };
+    let avatar = root().join("tests/bad-input/gltf/not_a_humanoid.glb");
+    let out = dir.join("body.glb");
+    let (ok, text) = run(&out, &["--avatar".as_ref(), avatar.as_os_str()]);
+    assert!(!ok && text.contains("not_a_humanoid.glb"), "{text}");
+    assert!(!out.exists());
+    let unwritable = dir.join("no/such/dir/body.bvh");
+    let (ok, text) = run(&unwritable, &[]);
+    assert!(!ok && text.contains(&unwritable.display().to_string()) && text.contains("cannot write"), "{text}");
+    let (ok, text) = run(&dir.join("body.fbx"), &[]);
+    assert!(!ok && text.contains("unknown output format '.fbx'"), "{text}");
+    let (ok, text) = run(&dir.join("body.bvh"), &["--with-ground-truth".as_ref()]);
+    assert!(!ok && text.contains("--with-ground-truth"), "{text}");
+    assert_eq!(std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(1), 0, "files were left behind");
+    let _ = std::fs::remove_dir_all(&dir);
+}

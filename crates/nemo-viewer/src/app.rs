@@ -532,12 +532,13 @@ impl ViewerState {
         }
         ui.add_enabled_ui(self.osc.is_none(), |ui| {
             ui.horizontal(|ui| {
-                ui.label("to");
-                ui.add(egui::TextEdit::singleline(&mut self.osc_target).desired_width(130.0));
+                let label = ui.label("to");
+                ui.add(egui::TextEdit::singleline(&mut self.osc_target).desired_width(130.0)).labelled_by(label.id);
             });
             ui.horizontal(|ui| {
-                ui.label("trackers");
+                let label = ui.label("trackers");
                 ui.add(egui::TextEdit::singleline(&mut self.osc_trackers).desired_width(130.0))
+                    .labelled_by(label.id)
                     .on_hover_text("any of hip, chest, feet, knees, elbows");
             });
         });
