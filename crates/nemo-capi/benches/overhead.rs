@@ -1,3 +1,4 @@
+#![allow(unsafe_code)] // calls the C ABI the way C does
 //! The C ABI's cost per step against the Rust call it wraps: `nemo_session_step` (pointer and
 //! size checks, `catch_unwind`, the frame and body copies) vs `RefinedSession::step_at` on the
 //! same frames, fit off so the difference is the boundary's. Frames cycle through the demo log.
@@ -41,6 +42,11 @@ fn bench(c: &mut Criterion) {
             std::hint::black_box(*rust.step_at(t, &log.frames[k].hmd));
         })
     });
+    // A frame at a time that does not move forward is skipped by the session (the body stays),
+    // so both calls do almost nothing: what remains is the boundary's own cost.
+    c.bench_function("rust RefinedSession::step_at, skipped frame", |b| {
+        b.iter(|| std::hint::black_box(*rust.step_at(0.0, &log.frames[0].hmd)))
+    });
     let path = std::ffi::CString::new(weights.to_string_lossy().as_bytes()).unwrap_or_default();
     let (mut m, mut s): (*mut NemoModel, *mut NemoSession) = (std::ptr::null_mut(), std::ptr::null_mut());
     // SAFETY: valid pointers to locals; the handles are freed below.
@@ -57,6 +63,22 @@ fn bench(c: &mut Criterion) {
             // SAFETY: live handles, a readable frame and a writable body of the declared sizes.
             let status = unsafe {
                 nemo_capi::nemo_session_step(s, t, &frames[k], size_of::<NemoFrame>(), &mut body, size_of::<NemoBody>())
+            };
+            std::hint::black_box((status, body.root));
+        })
+    });
+    c.bench_function("C ABI nemo_session_step, skipped frame", |b| {
+        b.iter(|| {
+            // SAFETY: as above.
+            let status = unsafe {
+                nemo_capi::nemo_session_step(
+                    s,
+                    0.0,
+                    &frames[0],
+                    size_of::<NemoFrame>(),
+                    &mut body,
+                    size_of::<NemoBody>(),
+                )
             };
             std::hint::black_box((status, body.root));
         })
