@@ -46,7 +46,7 @@ fn every_bad_file_is_a_clear_error_and_none_panics() {
         let path = corpus().join(name);
         let kind = name.split('/').next().unwrap_or_default();
         if kind == "gltf" {
-            // Avatars are the viewer's input: crates/nemo-viewer/tests/bad_gltf.rs.
+            // Avatars are nemo-avatar's input: crates/nemo-avatar/tests/bad_gltf.rs.
             continue;
         }
         match catch_unwind(AssertUnwindSafe(|| read(&path, kind))) {
@@ -105,7 +105,7 @@ fn fuzzer_findings_stay_fixed() {
         let started = std::time::Instant::now();
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         if name.starts_with("gltf") {
-            // Avatars: crates/nemo-viewer/tests/bad_gltf.rs.
+            // Avatars: crates/nemo-avatar/tests/bad_gltf.rs.
             continue;
         }
         let result = catch_unwind(AssertUnwindSafe(|| {

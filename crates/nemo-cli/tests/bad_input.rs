@@ -24,7 +24,7 @@ fn every_bad_file_fails_the_cli_with_a_clear_error() {
     let demo = root().join("demo/walk-ht.nemolog");
     let mut failures = Vec::new();
     for (name, wants) in expected.iter().filter(|(name, _)| !name.starts_with("gltf/")) {
-        // Avatars are the viewer's: crates/nemo-viewer/tests/bad_gltf.rs runs them through it.
+        // Avatars are nemo-avatar's input: crates/nemo-avatar/tests/bad_gltf.rs runs them through it.
         let file = corpus.join(name);
         let run = match name.split('/').next().unwrap_or_default() {
             "log" | "line" => nemo(&["log".as_ref(), "info".as_ref(), file.as_os_str()]),
