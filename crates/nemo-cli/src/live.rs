@@ -109,7 +109,6 @@ impl Source {
 #[derive(Default)]
 struct Counters {
     frames_out: u64,
-    send_errors: u64,
     latency_s: Vec<f64>,
     intervals_s: Vec<f64>,
     last_sent: Option<Instant>,
@@ -193,7 +192,6 @@ pub fn run(args: &Args) -> Result<()> {
             };
             out.scale = scale;
             out.send(&body, &frame.hmd.head).map_err(|e| anyhow::anyhow!(e))?;
-            c.send_errors = out.send_errors; // no receiver (ICMP port unreachable) or a full buffer
             let sent = Instant::now();
             c.latency_s.push(sent.duration_since(arrived).as_secs_f64());
             if let Some(prev) = c.last_sent.replace(sent) {
@@ -238,6 +236,7 @@ pub fn run(args: &Args) -> Result<()> {
                 status_line(
                     &source,
                     &c,
+                    out.send_errors,
                     (packets - packets_at_status) as f64 / dt,
                     (c.frames_out - frames_at_status) as f64 / dt,
                     percentile(&recent, 0.5)
@@ -249,7 +248,8 @@ pub fn run(args: &Args) -> Result<()> {
     if let Some(r) = &mut record {
         r.flush()?;
     }
-    let summary = summary(&source, &mut c, started.elapsed().as_secs_f64());
+    // Send errors: no receiver (ICMP port unreachable) or a full buffer, counted by the sender.
+    let summary = summary(&source, &mut c, out.send_errors, started.elapsed().as_secs_f64());
     println!("stopped: {}", summary["line"].as_str().unwrap_or_default());
     if let Some(path) = &args.stats_json {
         std::fs::write(path, serde_json::to_string_pretty(&summary)?)
@@ -258,7 +258,14 @@ pub fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
-fn status_line(source: &Source, c: &Counters, input_hz: f64, output_hz: f64, median_latency_s: f64) -> String {
+fn status_line(
+    source: &Source,
+    c: &Counters,
+    send_errors: u64,
+    input_hz: f64,
+    output_hz: f64,
+    median_latency_s: f64,
+) -> String {
     let (malformed, late) = match source {
         Source::Udp(r) => (r.stats.malformed, r.stats.out_of_order),
         Source::Replay { .. } => (0, 0),
@@ -266,12 +273,12 @@ fn status_line(source: &Source, c: &Counters, input_hz: f64, output_hz: f64, med
     format!(
         "in {input_hz:.1} Hz, out {output_hz:.1} Hz ({} frames), malformed {malformed}, late {late}, OSC send errors {}, latency median {:.2} ms",
         c.frames_out,
-        c.send_errors,
+        send_errors,
         median_latency_s * 1e3
     )
 }
 
-fn summary(source: &Source, c: &mut Counters, seconds: f64) -> serde_json::Value {
+fn summary(source: &Source, c: &mut Counters, send_errors: u64, seconds: f64) -> serde_json::Value {
     let (packets, malformed, late) = match source {
         Source::Udp(r) => (r.stats.packets, r.stats.malformed, r.stats.out_of_order),
         Source::Replay { next, .. } => (*next as u64, 0, 0),
@@ -283,7 +290,7 @@ fn summary(source: &Source, c: &mut Counters, seconds: f64) -> serde_json::Value
     let line = format!(
         "{seconds:.1} s, {packets} packets in ({malformed} malformed, {late} late), {} frames out, {} OSC send errors; latency median {:.2} ms, p99 {:.2} ms; output interval median {:.2} ms, p1 {:.2}, p99 {:.2}",
         c.frames_out,
-        c.send_errors,
+        send_errors,
         ms(percentile(&c.latency_s, 0.5)),
         ms(percentile(&c.latency_s, 0.99)),
         ms(percentile(&intervals, 0.5)),
@@ -297,7 +304,7 @@ fn summary(source: &Source, c: &mut Counters, seconds: f64) -> serde_json::Value
         "malformed": malformed,
         "late": late,
         "frames_out": c.frames_out,
-        "osc_send_errors": c.send_errors,
+        "osc_send_errors": send_errors,
         "latency_ms": {"median": ms(percentile(&c.latency_s, 0.5)), "p99": ms(percentile(&c.latency_s, 0.99)), "max": ms(c.latency_s.last().copied().unwrap_or(f64::NAN))},
         "interval_ms": {"median": ms(percentile(&intervals, 0.5)), "p1": ms(percentile(&intervals, 0.01)), "p99": ms(percentile(&intervals, 0.99))},
     })

@@ -155,18 +155,16 @@ impl GltfWriter {
         anim.last_time_s = t;
         for c in &mut anim.channels {
             let bone = &pose.bones[c.joint];
-            let values: Vec<f32> = if c.path == "rotation" {
+            let mut write = |v: &[f32]| v.iter().try_for_each(|x| c.out.write_all(&x.to_le_bytes()));
+            if c.path == "rotation" {
                 let mut q = bone.rotation.normalize();
                 if c.last.is_some_and(|l| l.dot(q) < 0.0) {
                     q = -q;
                 }
+                write(&q.to_array()).map_err(err)?;
                 c.last = Some(q);
-                q.to_array().to_vec()
             } else {
-                bone.translation.to_array().to_vec()
-            };
-            for v in values {
-                c.out.write_all(&v.to_le_bytes()).map_err(err)?;
+                write(&bone.translation.to_array()).map_err(err)?;
             }
         }
         anim.frames += 1;
