@@ -9,11 +9,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use glam::{Quat, Vec3};
 use nemo_avatar::avatar::Avatar;
-use nemo_avatar::export::bvh::BvhWriter;
-use nemo_avatar::export::gltf::GltfWriter;
+use nemo_avatar::export::MotionFile;
 use nemo_avatar::mannequin::mannequin_glb;
-use nemo_avatar::retarget::SkinPose;
-use nemo_avatar::rig::{AvatarPose, CharacterRig};
 use nemo_core::dataset::CANONICAL_FPS;
 use nemo_core::log::{TrackingLog, read_log, resample};
 use nemo_core::metrics::{markdown_table, mean_over_sequences, sequence_metrics};
@@ -58,59 +55,55 @@ pub struct Args {
     json: Option<PathBuf>,
 }
 
-/// Where `nemo run` writes the motion (by `--out`'s extension).
+/// Where `nemo run` writes the motion (by `--out`'s extension): bodies as JSON Lines, or a
+/// motion file (glTF or BVH, `nemo_avatar::export::MotionFile`).
 enum Output {
     Jsonl(std::io::BufWriter<std::fs::File>, PathBuf),
-    Gltf { writer: GltfWriter, rig: CharacterRig, skin: SkinPose, pose: AvatarPose, ground_truth: bool },
-    Bvh(BvhWriter),
+    Motion { file: MotionFile, ground_truth: bool },
 }
 
 impl Output {
     fn create(args: &Args, log: &TrackingLog, name: &str, skeleton: &Skeleton) -> Result<Self> {
         let ext = args.out.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
-        if args.with_ground_truth && !matches!(ext.as_str(), "glb" | "gltf") {
+        let gltf = matches!(ext.as_str(), "glb" | "gltf");
+        if args.with_ground_truth && !gltf {
             anyhow::bail!(
                 "--with-ground-truth adds an animation to a .glb or .gltf export, not to {}",
                 args.out.display()
             );
         }
-        if args.avatar.is_some() && !matches!(ext.as_str(), "glb" | "gltf") {
+        if args.avatar.is_some() && !gltf {
             anyhow::bail!("--avatar is for a .glb or .gltf export, not {}", args.out.display());
         }
-        Ok(match ext.as_str() {
-            "glb" | "gltf" => {
-                let (bytes, avatar) = match &args.avatar {
-                    Some(path) => {
-                        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-                        let avatar = Avatar::from_bytes(&bytes, path)?;
-                        (bytes, avatar)
-                    }
-                    None => (mannequin_glb(&Skeleton::neutral()), Avatar::mannequin()?),
-                };
-                let rig = CharacterRig::new(&avatar, skeleton)?;
-                let ground_truth = args.with_ground_truth;
-                if ground_truth && !log.has_ground_truth() {
-                    anyhow::bail!("{}: --with-ground-truth, but the log has no ground truth", args.log.display());
-                }
-                let mut names = vec![name.to_string()];
-                if ground_truth {
-                    names.push(format!("{name} (motion capture)"));
-                }
-                let writer = GltfWriter::create(&args.out, &bytes, &rig, &names)?;
-                Self::Gltf { writer, rig, skin: SkinPose::default(), pose: AvatarPose::default(), ground_truth }
-            }
-            "bvh" => Self::Bvh(BvhWriter::create(&args.out, skeleton, log.frames.len(), f64::from(CANONICAL_FPS))?),
-            "jsonl" | "json" | "ndjson" => Self::Jsonl(
-                std::io::BufWriter::new(
-                    std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?,
-                ),
-                args.out.clone(),
-            ),
-            other => anyhow::bail!(
-                "{}: unknown output format '.{other}': use .jsonl (bodies), .glb or .gltf (animation), .bvh",
+        if matches!(ext.as_str(), "jsonl" | "json" | "ndjson") {
+            let file =
+                std::fs::File::create(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?;
+            return Ok(Self::Jsonl(std::io::BufWriter::new(file), args.out.clone()));
+        }
+        if !gltf && ext != "bvh" {
+            anyhow::bail!(
+                "{}: unknown output format '.{ext}': use .jsonl (bodies), .glb or .gltf (animation), .bvh",
                 args.out.display()
-            ),
-        })
+            );
+        }
+        let (bytes, avatar) = match &args.avatar {
+            Some(path) => {
+                let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+                let avatar = Avatar::from_bytes(&bytes, path)?;
+                (bytes, avatar)
+            }
+            None => (mannequin_glb(&Skeleton::neutral()), Avatar::mannequin()?),
+        };
+        let ground_truth = args.with_ground_truth;
+        if ground_truth && !log.has_ground_truth() {
+            anyhow::bail!("{}: --with-ground-truth, but the log has no ground truth", args.log.display());
+        }
+        let mut names = vec![name.to_string()];
+        if ground_truth {
+            names.push(format!("{name} (motion capture)"));
+        }
+        let file = MotionFile::create(&args.out, &avatar, &bytes, skeleton, log.frames.len(), &names)?;
+        Ok(Self::Motion { file, ground_truth })
     }
 
     fn frame(
@@ -131,22 +124,17 @@ impl Output {
                 });
                 writeln!(out, "{line}").with_context(|| format!("cannot write {}", path.display()))?;
             }
-            Self::Gltf { writer, rig, skin, pose, ground_truth: with_gt } => {
-                rig.pose(body, skin, pose);
-                pose.time_s = k as f64 / f64::from(CANONICAL_FPS);
-                writer.push(0, pose)?;
+            Self::Motion { file, ground_truth: with_gt } => {
+                file.push(0, k, body)?;
                 if *with_gt {
                     let gt = ground_truth.with_context(|| format!("frame {k} has no ground truth"))?;
                     let mut truth = nemo_core::model::rest_pose(neutral);
                     truth.local_rotations = gt.local_rotations;
                     truth.root_m = gt.root_m;
                     truth.joints_m = gt.world(neutral).map(|j| j.position_m);
-                    rig.pose(&truth, skin, pose);
-                    pose.time_s = k as f64 / f64::from(CANONICAL_FPS);
-                    writer.push(1, pose)?;
+                    file.push(1, k, &truth)?;
                 }
             }
-            Self::Bvh(w) => w.frame(&body.local_rotations, body.root_m)?,
         }
         Ok(())
     }
@@ -154,15 +142,10 @@ impl Output {
     fn finish(self) -> Result<()> {
         match self {
             Self::Jsonl(mut out, path) => out.flush().with_context(|| format!("cannot write {}", path.display()))?,
-            Self::Gltf { writer, .. } => {
-                let s = writer.finish()?;
-                for (name, frames, channels) in s.animations {
-                    println!("animation '{name}': {frames} frames at 60 Hz, {channels} channels");
+            Self::Motion { file, .. } => {
+                for line in file.finish()? {
+                    println!("{line}");
                 }
-            }
-            Self::Bvh(w) => {
-                w.finish()?;
-                println!("BVH: NeMo-22, centimetres, Y up, ZXY rotation channels");
             }
         }
         Ok(())

@@ -68,6 +68,10 @@ impl BvhWriter {
         Ok(())
     }
 
+    pub fn target(&self) -> &std::path::Path {
+        self.file.target()
+    }
+
     /// Check the count and move the file to its name.
     pub fn finish(self) -> Result<usize, ExportError> {
         if self.written != self.expected {
