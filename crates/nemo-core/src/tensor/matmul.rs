@@ -49,12 +49,31 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const
         // registers.
         #[allow(clippy::needless_range_loop)]
         for j in 0..steps {
-            let mut wv = [[V::zero(); P]; 2];
             if prefetch > 0 {
                 for p in 0..P {
                     V::prefetch(wp.wrapping_add((p * steps + j) * LANES + prefetch));
                 }
             }
+            if V::WIDEN_PER_PANEL {
+                // Each panel's weights widened and used before the next panel's are loaded:
+                // P bf16 pairs widened at once (2·P vectors) beside P·MT accumulators spilled
+                // on 16 ymm registers (AVX2: 12.5 → ~30 G multiply-adds/s, one token).
+                for p in 0..P {
+                    let wv = W::load::<V>(wp.add((p * steps + j) * LANES));
+                    // Inputs W::INPUTS·j, then the next (a bf16 pair): each chain in input order.
+                    for (h, w) in wv.iter().enumerate().take(W::INPUTS) {
+                        let k = j * W::INPUTS + h;
+                        if k == inputs {
+                            break;
+                        }
+                        for t in 0..MT {
+                            acc[t][p] = V::fma(*w, V::splat(*xp.add(t * inputs + k)), acc[t][p]);
+                        }
+                    }
+                }
+                continue;
+            }
+            let mut wv = [[V::zero(); P]; 2];
             for p in 0..P {
                 let [a, b] = W::load(wp.add((p * steps + j) * LANES));
                 wv[0][p] = a;
@@ -282,7 +301,7 @@ mod x86 {
         out: &mut Out,
     ) {
         // SAFETY: forwarded contract.
-        unsafe { matmul_panels::<Avx2x2, W, 4, 1, 4>(w, m, x, tokens, panels, out) }
+        unsafe { matmul_panels::<Avx2x2, W, 4, 1, 5>(w, m, x, tokens, panels, out) }
     }
 
     /// 32 zmm registers: 8 panels × 1 token, or 2 panels × 12 tokens (24 accumulators, 2

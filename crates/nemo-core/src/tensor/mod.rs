@@ -12,6 +12,7 @@ pub mod kernels;
 pub mod math;
 mod matmul;
 pub mod packed;
+pub mod probe;
 pub mod rows;
 mod simd;
 

@@ -45,6 +45,9 @@ impl WeightElem for u32 {
 
 /// Sixteen f32 lanes.
 pub(crate) trait Lanes16: Copy {
+    /// Whether a tile widens and uses one panel's weights at a time (`matmul.rs`): where the
+    /// register file cannot hold every panel's widened weights beside the accumulators.
+    const WIDEN_PER_PANEL: bool = false;
     /// # Safety (all methods)
     /// The CPU has this path's features; pointers cover 16 elements.
     unsafe fn zero() -> Self;
@@ -135,6 +138,7 @@ mod x86 {
     pub(crate) struct Avx2x2(__m256, __m256);
 
     impl Lanes16 for Avx2x2 {
+        const WIDEN_PER_PANEL: bool = true;
         #[inline(always)]
         unsafe fn sum_tree(self) -> f32 {
             // SAFETY: AVX checked by the caller. Lanes 0–7 plus lanes 8–15, then the rest.
@@ -296,6 +300,7 @@ mod arm {
     pub(crate) struct Neon4([float32x4_t; 4]);
 
     impl Lanes16 for Neon4 {
+        const WIDEN_PER_PANEL: bool = true;
         #[inline(always)]
         unsafe fn zero() -> Self {
             // SAFETY: NEON is part of every aarch64 target.

@@ -1,0 +1,245 @@
+//! What the machine under the kernels can do, measured on the kernels' own instruction path:
+//! how long reading a buffer takes (the memory floor of a frame that reads every weight once)
+//! and how many fused multiply-adds per second the cores retire (the compute floor). `nemo
+//! bench` puts the two together into a roofline (DESIGN.md, "Performance model").
+//!
+//! Both loops keep enough independent chains in flight that neither the adds' nor the FMAs'
+//! latency limits them: the read sums 4 × 16 lanes (8 AVX2 or 4 AVX-512 registers, more than
+//! the 6 adds two pipes with 3-cycle latency need), the FMA loop runs `FMA_CHAINS` vectors of
+//! 16 lanes (12 ymm or 12 zmm chains: two pipes × 4-cycle latency need 8). A baseline x86-64
+//! build of the same read (one SSE register of 4 lanes) read 20 MB 2.4× slower than the
+//! AVX2 one on the AMD EPYC the floors were first wrong on (issue 22).
+
+// SIMD intrinsics are `unsafe`: every loop here is reached only through a `Path` that
+// `Path::detect`/`Path::available` saw the CPU support, and reads stay inside the slices given.
+#![allow(unsafe_code)]
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use super::kernels::{LANES, Path};
+use super::simd::{Lanes16, Scalar16};
+
+/// Vectors of 16 lanes the FMA loop keeps in flight.
+const FMA_CHAINS: usize = 6;
+/// Floats the read sums per step: four vectors.
+const READ_BLOCK: usize = 4 * LANES;
+
+/// The sum of `data` (a value to keep, so the read is not optimised away).
+///
+/// # Safety
+/// The CPU has `V`'s features.
+#[inline(always)]
+unsafe fn read_sum<V: Lanes16>(data: &[f32]) -> f32 {
+    // SAFETY: every load covers 16 floats inside a whole block of `data`.
+    unsafe {
+        let mut acc = [V::zero(); 4];
+        let blocks = data.len() / READ_BLOCK;
+        let p = data.as_ptr();
+        for b in 0..blocks {
+            for (a, v) in acc.iter_mut().enumerate() {
+                *v = V::add(*v, V::load(p.add(b * READ_BLOCK + a * LANES)));
+            }
+        }
+        let rest: f32 = data[blocks * READ_BLOCK..].iter().sum();
+        V::add(V::add(acc[0], acc[1]), V::add(acc[2], acc[3])).sum_tree() + rest
+    }
+}
+
+/// `iterations` × `FMA_CHAINS` × 16 fused multiply-adds.
+///
+/// # Safety
+/// The CPU has `V`'s features.
+#[inline(always)]
+unsafe fn fma_loop<V: Lanes16>(iterations: usize, a: f32, b: f32) -> f32 {
+    // SAFETY: register arithmetic only.
+    unsafe {
+        let (a, b) = (V::splat(a), V::splat(b));
+        let mut acc = [V::zero(); FMA_CHAINS];
+        for _ in 0..iterations {
+            for v in acc.iter_mut() {
+                *v = V::fma(*v, a, b);
+            }
+        }
+        let mut s = acc[0];
+        for v in &acc[1..] {
+            s = V::add(s, *v);
+        }
+        s.sum_tree()
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::*;
+    use crate::tensor::simd::{Avx2x2, Avx512};
+
+    /// # Safety
+    /// The CPU has AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn read_avx2(data: &[f32]) -> f32 {
+        // SAFETY: forwarded contract.
+        unsafe { read_sum::<Avx2x2>(data) }
+    }
+
+    /// # Safety
+    /// The CPU has AVX-512 F, VL, BW and DQ.
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+    pub(super) unsafe fn read_avx512(data: &[f32]) -> f32 {
+        // SAFETY: forwarded contract.
+        unsafe { read_sum::<Avx512>(data) }
+    }
+
+    /// # Safety
+    /// The CPU has AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn fma_avx2(iterations: usize, a: f32, b: f32) -> f32 {
+        // SAFETY: forwarded contract.
+        unsafe { fma_loop::<Avx2x2>(iterations, a, b) }
+    }
+
+    /// # Safety
+    /// The CPU has AVX-512 F, VL, BW and DQ.
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+    pub(super) unsafe fn fma_avx512(iterations: usize, a: f32, b: f32) -> f32 {
+        // SAFETY: forwarded contract.
+        unsafe { fma_loop::<Avx512>(iterations, a, b) }
+    }
+}
+
+/// The sum of `data`, read on `path`.
+pub fn read_on(path: Path, data: &[f32]) -> f32 {
+    match path {
+        // SAFETY: the portable path needs no CPU feature.
+        Path::Scalar => unsafe { read_sum::<Scalar16>(data) },
+        // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2Fma => unsafe { x86::read_avx2(data) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => unsafe { x86::read_avx512(data) },
+        // SAFETY: NEON is part of every aarch64 target.
+        #[cfg(target_arch = "aarch64")]
+        Path::Neon => unsafe { read_sum::<super::simd::Neon4>(data) },
+    }
+}
+
+fn fma_on(path: Path, iterations: usize) -> f32 {
+    // Inputs the compiler cannot see: the loop must run.
+    let (a, b) = (black_box(0.999_999f32), black_box(1e-7f32));
+    match path {
+        // SAFETY: as in `read_on`.
+        Path::Scalar => unsafe { fma_loop::<Scalar16>(iterations, a, b) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2Fma => unsafe { x86::fma_avx2(iterations, a, b) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => unsafe { x86::fma_avx512(iterations, a, b) },
+        #[cfg(target_arch = "aarch64")]
+        Path::Neon => unsafe { fma_loop::<super::simd::Neon4>(iterations, a, b) },
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Median seconds over `repeats` reads of all of `data`, split into `threads` contiguous
+/// parts read at once on `pool` (or on this thread when `pool` is `None`).
+pub fn read_seconds(path: Path, data: &[f32], pool: Option<&rayon::ThreadPool>, repeats: usize) -> f64 {
+    let threads = pool.map_or(1, rayon::ThreadPool::current_num_threads);
+    let per = data.len().div_ceil(threads).max(1);
+    let once = || match pool {
+        None => {
+            black_box(read_on(path, data));
+        }
+        Some(pool) => pool.install(|| {
+            rayon::scope(|s| {
+                for part in data.chunks(per) {
+                    s.spawn(move |_| {
+                        black_box(read_on(path, part));
+                    });
+                }
+            })
+        }),
+    };
+    once();
+    median(
+        (0..repeats.max(1))
+            .map(|_| {
+                let t = Instant::now();
+                once();
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
+/// Fused multiply-adds per second (one FMA = one multiply-add on one f32 lane) on `path`,
+/// every thread of `pool` (or this thread) running the loop at once: the best of `repeats`
+/// runs of about `seconds` each.
+pub fn fma_per_second(path: Path, pool: Option<&rayon::ThreadPool>, seconds: f64, repeats: usize) -> f64 {
+    let threads = pool.map_or(1, rayon::ThreadPool::current_num_threads);
+    let per_iteration = (FMA_CHAINS * LANES) as f64;
+    // Size the loop: time a short run first.
+    let probe = 100_000;
+    let t = Instant::now();
+    black_box(fma_on(path, probe));
+    let rate = probe as f64 / t.elapsed().as_secs_f64().max(1e-9);
+    let iterations = ((rate * seconds) as usize).max(probe);
+    let run = || {
+        let t = Instant::now();
+        match pool {
+            None => {
+                black_box(fma_on(path, iterations));
+            }
+            Some(pool) => pool.install(|| {
+                rayon::scope(|s| {
+                    for _ in 0..threads {
+                        s.spawn(move |_| {
+                            black_box(fma_on(path, iterations));
+                        });
+                    }
+                })
+            }),
+        }
+        t.elapsed().as_secs_f64()
+    };
+    let best = (0..repeats.max(1)).map(|_| run()).fold(f64::INFINITY, f64::min);
+    threads as f64 * iterations as f64 * per_iteration / best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every path sums the same values (small integers: exact in any order), tails included.
+    #[test]
+    fn every_path_reads_every_element() {
+        for n in [0, 1, 63, 64, 65, 1000, 4096 + 17] {
+            let data: Vec<f32> = (0..n).map(|i| (i % 7) as f32).collect();
+            let want: f32 = data.iter().sum();
+            for path in Path::available() {
+                assert_eq!(read_on(path, &data), want, "{path:?}, {n} floats");
+            }
+        }
+    }
+
+    /// The FMA loop computes what it claims: each chain is x ← x·a + b, `iterations` times.
+    #[test]
+    fn fma_loop_runs_its_chains() {
+        for path in Path::available() {
+            // From 0 with a = 1, b = 1: every lane of every chain counts the iterations.
+            // SAFETY: `Path::available` lists only paths this CPU runs.
+            let got = match path {
+                Path::Scalar => unsafe { fma_loop::<Scalar16>(1000, 1.0, 1.0) },
+                #[cfg(target_arch = "x86_64")]
+                Path::Avx2Fma => unsafe { x86::fma_avx2(1000, 1.0, 1.0) },
+                #[cfg(target_arch = "x86_64")]
+                Path::Avx512 => unsafe { x86::fma_avx512(1000, 1.0, 1.0) },
+                #[cfg(target_arch = "aarch64")]
+                Path::Neon => unsafe { fma_loop::<crate::tensor::simd::Neon4>(1000, 1.0, 1.0) },
+            };
+            assert_eq!(got, (1000 * FMA_CHAINS * LANES) as f32, "{path:?}");
+        }
+    }
+}
