@@ -7,6 +7,8 @@
 //! - [`rig`]: a NeMo-22 body → the character's own bone locals, in the file's hierarchy.
 //! - [`driver`]: [`driver::AvatarDriver`], the one type an engine holds per character:
 //!   headset frames in at any rate, the character's bone transforms out at 60 Hz.
+//! - [`batch`]: [`batch::DriverBatch`], many characters stepped together through one
+//!   `SessionBatch` (each with the bits of its own driver).
 //! - [`live`]: `.nemolog` frame lines over UDP through `nemo_core::log::OnlineResampler`.
 //! - [`osc`]: the body as VRChat's OSC trackers (Unity's frame and Euler order).
 //! - [`export`]: the motion as a glTF animation on the character, and as BVH; streamed.
@@ -14,9 +16,10 @@
 //!
 //! Layering inside the crate (no cycles): `glb`, `avatar` ← `retarget` ← `mannequin`
 //! (`Avatar::mannequin` lives there);
-//! `retarget` ← `rig` ← `driver`, `export`.
+//! `retarget` ← `rig` ← `driver` ← `batch`, and `rig` ← `export`.
 
 pub mod avatar;
+pub mod batch;
 pub mod driver;
 pub mod export;
 pub mod glb;
