@@ -135,3 +135,20 @@ fn a_batch_of_frames_gives_every_stream_its_own_sessions_bodies() {
         }
     }
 }
+
+/// The compute floor's count, against the architecture written out by hand (DESIGN.md,
+/// "Performance model"): embeddings, five GRUs, four encoder layers over five tokens (the
+/// four products and attention's tokens² × d twice), two TAMTs, the decoder.
+#[test]
+fn a_frame_is_13_3_million_multiply_adds() {
+    let (hidden, embed, tokens) = (256, 128, 5);
+    let embeddings = 5 * (6 + 3 + 6 + 3) * 32;
+    let grus = 5 * (embed + hidden) * 3 * hidden;
+    let encoder = 4 * (tokens * (hidden * 3 * hidden + hidden * hidden + 2 * hidden * 512) + 2 * tokens * tokens * hidden);
+    let tamt = 2 * (2 * hidden * 256 + 256 * 256 + 256 * embed + 256 * 256 + 256 * 9);
+    let decoder = 5 * hidden * 512 + 512 * (22 * 6 + 3);
+    let want = embeddings + grus + encoder + tamt + decoder;
+    assert_eq!(want, 13_333_312);
+    assert_eq!(model().multiply_adds_per_frame(), want);
+    assert_eq!(model().to_bf16().multiply_adds_per_frame(), want);
+}

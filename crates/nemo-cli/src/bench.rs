@@ -1,6 +1,7 @@
-//! `nemo bench`: per-frame `step` latency of one avatar (or of a batch of avatars) against the
-//! memory-bandwidth floor (one frame reads every weight once), measured in the same run on the
-//! same threads.
+//! `nemo bench`: per-frame `step` latency of one avatar (or of a batch of avatars) against its
+//! roofline (`roofline.rs`: the larger of reading every weight once and the frame's
+//! multiply-adds at the FMA peak), measured in the same run on the same threads, with the CPU
+//! that ran it (`machine.rs`).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -11,6 +12,9 @@ use nemo_core::dataset::CANONICAL_FPS;
 use nemo_core::log::{read_log, resample};
 use nemo_core::model::{HmdNemo, Session, SessionBatch};
 use nemo_fit::refine::{FitMode, RefinedSession};
+
+use crate::machine::Machine;
+use crate::roofline::{Evictor, Roofline};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -25,6 +29,11 @@ pub struct Args {
     /// Keep the weight matrices as bf16 (f32 arithmetic).
     #[arg(long)]
     bf16: bool,
+    /// Evict the weights from every cache before each frame (read a buffer twice the
+    /// last-level cache), as an engine that renders between frames does; the floor is then
+    /// the DRAM floor.
+    #[arg(long)]
+    cold: bool,
     /// Refinement after the network: none, l2, robust or auto. With a fit, one avatar steps
     /// through `--log` (a real motion: the fit's cost depends on it) and the fit is timed alone.
     #[arg(long, default_value = "none")]
@@ -48,34 +57,6 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn inputs(f: usize, k: usize) -> ([f32; 90], [bool; 2]) {
     let g = f + 7 * k;
     (std::array::from_fn(|i| ((i * 7 + (g % 64) * 13) % 17) as f32 / 17.0 - 0.5), [g % 3 != 0, g % 5 != 0])
-}
-
-/// Median time to sum a buffer of `bytes` once, split over `threads` threads.
-fn floor_us(bytes: usize, threads: usize) -> Result<f64> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    let buffer = vec![1.0f32; bytes / 4];
-    let per = buffer.len().div_ceil(threads);
-    let sum = |part: &[f32]| {
-        // Sixteen independent lanes: the loop vectorises and is bound by memory, not adds.
-        let mut acc = [0.0f32; 16];
-        for c in part.chunks_exact(16) {
-            for l in 0..16 {
-                acc[l] += c[l];
-            }
-        }
-        black_box(acc);
-    };
-    let mut reads = Vec::with_capacity(200);
-    for _ in 0..200 {
-        let t = Instant::now();
-        if threads == 1 {
-            sum(&buffer);
-        } else {
-            pool.install(|| rayon::scope(|s| buffer.chunks(per).for_each(|part| s.spawn(move |_| sum(part)))));
-        }
-        reads.push(t.elapsed().as_secs_f64() * 1e6);
-    }
-    Ok(median(reads))
 }
 
 /// One avatar through a real log: the network step and the fit timed apart, per frame.
@@ -140,12 +121,21 @@ pub fn run(args: &Args) -> Result<()> {
     if args.fit != FitMode::None {
         return bench_fit(args, &model);
     }
+    let machine = Machine::detect();
+    let pool = (args.threads > 1).then(|| rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()).transpose()?;
+    let evictor = args.cold.then(|| Evictor::new(machine.path, machine.last_level_bytes()));
+    let evict = || {
+        if let Some(e) = &evictor {
+            e.evict(pool.as_ref());
+        }
+    };
     let mut times = Vec::with_capacity(args.frames);
     if args.batch == 1 {
         let mut session = Session::new(&model);
         session.set_threads(args.threads)?;
         for f in 0..200 + args.frames {
             let (features, observed) = inputs(f, 0);
+            evict();
             let t = Instant::now();
             black_box(session.step_features(&features, observed, None).pose[0]);
             if f >= 200 {
@@ -160,6 +150,7 @@ pub fn run(args: &Args) -> Result<()> {
             for k in 0..args.batch {
                 (features[k], observed[k]) = inputs(f, k);
             }
+            evict();
             let t = Instant::now();
             black_box(batch.step_features(&features, &observed)?[0].pose[0]);
             if f >= 200 {
@@ -167,26 +158,53 @@ pub fn run(args: &Args) -> Result<()> {
             }
         }
     }
+    drop(evictor);
     let step_us = median(times);
-    let bytes = model.weight_bytes();
-    let floor = floor_us(bytes, args.threads)?;
+    let roof = Roofline::measure(
+        machine.path,
+        pool.as_ref(),
+        model.weight_bytes(),
+        args.batch * model.multiply_adds_per_frame(),
+        machine.last_level_bytes(),
+        args.cold,
+    )?;
+    let (floor, bound) = roof.floor_us();
     let precision = if args.bf16 { "bf16 weights" } else { "f32" };
     let threads = args.threads;
+    let cache = if args.cold { ", weights evicted before each frame" } else { "" };
+    println!("machine: {machine}");
     println!(
-        "step ({} avatar(s), {threads} thread(s), {precision}): median {step_us:.1} µs over {} frames",
+        "step ({} avatar(s), {threads} thread(s), {precision}{cache}): median {step_us:.1} µs over {} frames",
         args.batch, args.frames
     );
     let per_s = args.batch as f64 * 1e6 / step_us;
     if args.batch > 1 {
         println!("throughput: {per_s:.0} avatar-frames/s");
     }
-    println!("floor (read {:.1} MB once on {threads} thread(s)): median {floor:.1} µs", bytes as f64 / 1e6);
-    println!("step / floor = {:.2}", step_us / floor);
+    println!(
+        "memory floor (read {:.1} MB on {threads} thread(s)): {:.1} µs warm, {:.1} µs from DRAM ({:.1} GB/s)",
+        roof.weight_bytes as f64 / 1e6,
+        roof.memory_floor_us,
+        roof.dram_floor_us,
+        roof.dram_bytes_per_s / 1e9
+    );
+    println!(
+        "compute floor ({:.1} MFLOP = {:.2} M multiply-adds at {:.1} G/s on {threads} thread(s)): {:.1} µs",
+        2.0 * roof.multiply_adds as f64 / 1e6,
+        roof.multiply_adds as f64 / 1e6,
+        roof.fma_per_s / 1e9,
+        roof.compute_floor_us
+    );
+    println!("floor {floor:.1} µs ({bound}-bound); step / floor = {:.2}", step_us / floor);
     if let Some(path) = &args.json {
-        let json = serde_json::json!({
-            "step_us_median": step_us, "floor_us": floor, "frames": args.frames,
+        let mut json = serde_json::json!({
+            "step_us_median": step_us, "frames": args.frames,
             "threads": threads, "batch": args.batch, "bf16": args.bf16, "avatar_frames_per_s": per_s,
+            "cpu": machine.to_json(),
         });
+        if let (Some(obj), serde_json::Value::Object(roof)) = (json.as_object_mut(), roof.to_json()) {
+            obj.extend(roof);
+        }
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }

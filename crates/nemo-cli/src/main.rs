@@ -5,9 +5,11 @@ mod eval;
 mod faults;
 mod live;
 mod log;
+mod machine;
 mod prepare;
 mod progress;
 mod render;
+mod roofline;
 mod run;
 
 use std::path::PathBuf;

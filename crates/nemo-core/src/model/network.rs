@@ -259,6 +259,27 @@ impl HmdNemo {
             + self.decoder2.weight_bytes()
     }
 
+    /// Multiply-adds of one stream's frame (after its first: the initial hidden states are
+    /// not counted), from the layers' shapes: the compute floor's numerator. FLOPs are twice
+    /// this.
+    pub fn multiply_adds_per_frame(&self) -> usize {
+        self.embed.iter().flatten().map(|l| l.multiply_adds(1)).sum::<usize>()
+            + self.gru.iter().map(|g| g.multiply_adds(1)).sum::<usize>()
+            + self.encoder.iter().map(|l| l.multiply_adds(1, INPUTS)).sum::<usize>()
+            + self
+                .tamt
+                .iter()
+                .map(|t| {
+                    [&t.base0, &t.base2, &t.to_token, &t.forecaster0, &t.forecaster2]
+                        .iter()
+                        .map(|l| l.multiply_adds(1))
+                        .sum::<usize>()
+                })
+                .sum::<usize>()
+            + self.decoder0.multiply_adds(1)
+            + self.decoder2.multiply_adds(1)
+    }
+
     /// The same network with every matrix rounded to bf16 (biases, LayerNorm and learned
     /// tokens stay f32): half the bytes per frame; error against f32 in BENCHMARKS.md.
     pub fn to_bf16(&self) -> Self {

@@ -73,6 +73,18 @@ impl EncoderLayer {
         }
     }
 
+    /// Multiply-adds of one layer over `sequences` × `tokens`: the four products, and the
+    /// attention's scores and weighted values (tokens² × d each per sequence). LayerNorm,
+    /// softmax and ReLU are not FMA work and not counted.
+    pub fn multiply_adds(&self, sequences: usize, tokens: usize) -> usize {
+        let rows = sequences * tokens;
+        let d = self.linear2.outputs();
+        self.self_attn.multiply_adds(rows)
+            + self.linear1.multiply_adds(rows)
+            + self.linear2.multiply_adds(rows)
+            + 2 * sequences * tokens * tokens * d
+    }
+
     pub fn weight_bytes(&self) -> usize {
         self.self_attn.weight_bytes()
             + self.linear1.weight_bytes()

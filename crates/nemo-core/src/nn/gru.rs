@@ -92,4 +92,10 @@ impl GruCell {
     pub fn weight_bytes(&self) -> usize {
         self.ih.weight_bytes() + self.hh.weight_bytes()
     }
+
+    /// Multiply-adds of one step of `rows` rows (the gate products; the gates' own arithmetic
+    /// is not FMA work and not counted).
+    pub fn multiply_adds(&self, rows: usize) -> usize {
+        self.ih.multiply_adds(rows) + self.hh.multiply_adds(rows)
+    }
 }

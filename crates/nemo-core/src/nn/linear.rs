@@ -60,4 +60,9 @@ impl Linear {
     pub fn weight_bytes(&self) -> usize {
         self.packed.weight_bytes()
     }
+
+    /// Multiply-adds of one product over `tokens` rows, for the compute floor.
+    pub fn multiply_adds(&self, tokens: usize) -> usize {
+        tokens * self.inputs() * self.outputs()
+    }
 }

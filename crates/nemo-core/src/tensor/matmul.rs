@@ -221,13 +221,16 @@ unsafe fn many_tokens<V: Lanes16, W: WeightElem, const P1: usize, const PM: usiz
 ) {
     // SAFETY: forwarded contract.
     unsafe {
-        // Where every weight byte feeds at least two FMAs (f32 from 8 tokens, bf16 from 4),
-        // the FMAs are slow enough that the hardware prefetcher falls behind: the first token
-        // tile over a panel group asks for the next group. Measured: 32 avatars' 768 × 256 GRU
-        // product from memory 116 → 98 µs; one bf16 frame (5 tokens) 404 → 375 µs; a lone f32
-        // frame 1.6 % slower with it, so not there. (For one token, the products are
-        // memory-bound and a software prefetch only took load slots: 700 → 805 µs.)
-        let compute_bound = tokens * W::INPUTS * std::mem::size_of::<f32>() / std::mem::size_of::<W>() >= 8;
+        // Where every weight feeds enough FMAs (`V::PREFETCH_FROM_TOKENS` f32 tokens; bf16
+        // from half as many), the FMAs are slow enough that the hardware prefetcher falls
+        // behind: the first token tile over a panel group asks for the next group. Measured
+        // on the Xeon (AVX-512): 32 avatars' 768 × 256 GRU product from memory 116 → 98 µs;
+        // one bf16 frame (5 tokens) 404 → 375 µs; a lone f32 frame 1.6 % slower with it. On
+        // the AMD EPYC (AVX2), where a 5-token tile walks one panel at a time, it pays for the
+        // f32 frame too (`simd.rs`). (For one token, the products are memory-bound and a
+        // software prefetch only took load slots: 700 → 805 µs on the Xeon.)
+        let uses = tokens * W::INPUTS * std::mem::size_of::<f32>() / std::mem::size_of::<W>();
+        let compute_bound = uses >= V::PREFETCH_FROM_TOKENS;
         let next_group = if compute_bound { PM * m.inputs.div_ceil(W::INPUTS) * LANES } else { 0 };
         // Panels outside, tokens inside: each group of PM panels is read from memory once and
         // stays in L1 while every token tile passes over it (the tokens come from L2). Tokens

@@ -6,9 +6,9 @@
 //! Both loops keep enough independent chains in flight that neither the adds' nor the FMAs'
 //! latency limits them: the read sums 4 × 16 lanes (8 AVX2 or 4 AVX-512 registers, more than
 //! the 6 adds two pipes with 3-cycle latency need), the FMA loop runs `FMA_CHAINS` vectors of
-//! 16 lanes (12 ymm or 12 zmm chains: two pipes × 4-cycle latency need 8). A baseline x86-64
-//! build of the same read (one SSE register of 4 lanes) read 20 MB 2.4× slower than the
-//! AVX2 one on the AMD EPYC the floors were first wrong on (issue 22).
+//! 16 lanes (12 ymm or 12 zmm chains: two pipes × 4-cycle latency need 8). `nemo bench`'s
+//! earlier floor (sixteen chained lanes in a baseline x86-64 build, one stream) read 20 MB
+//! 2.4× slower than this on the AMD EPYC of issue 22.
 
 // SIMD intrinsics are `unsafe`: every loop here is reached only through a `Path` that
 // `Path::detect`/`Path::available` saw the CPU support, and reads stay inside the slices given.
@@ -22,26 +22,32 @@ use super::simd::{Lanes16, Scalar16};
 
 /// Vectors of 16 lanes the FMA loop keeps in flight.
 const FMA_CHAINS: usize = 6;
+/// The read orders `read_seconds` tries: parts of the buffer walked side by side.
+const READ_ORDERS: [usize; 3] = [1, 4, 8];
 /// Floats the read sums per step: four vectors.
 const READ_BLOCK: usize = 4 * LANES;
 
-/// The sum of `data` (a value to keep, so the read is not optimised away).
+/// The sum of `data` (a value to keep, so the read is not optimised away), read as `S`
+/// contiguous parts side by side: each step loads one block of 4 vectors from every part.
 ///
 /// # Safety
 /// The CPU has `V`'s features.
 #[inline(always)]
-unsafe fn read_sum<V: Lanes16>(data: &[f32]) -> f32 {
-    // SAFETY: every load covers 16 floats inside a whole block of `data`.
+unsafe fn read_sum<V: Lanes16, const S: usize>(data: &[f32]) -> f32 {
+    // SAFETY: every load covers 16 floats inside a whole block of its part of `data`.
     unsafe {
         let mut acc = [V::zero(); 4];
-        let blocks = data.len() / READ_BLOCK;
+        let blocks = data.len() / READ_BLOCK / S;
         let p = data.as_ptr();
         for b in 0..blocks {
-            for (a, v) in acc.iter_mut().enumerate() {
-                *v = V::add(*v, V::load(p.add(b * READ_BLOCK + a * LANES)));
+            for s in 0..S {
+                let q = p.add((s * blocks + b) * READ_BLOCK);
+                for (a, v) in acc.iter_mut().enumerate() {
+                    *v = V::add(*v, V::load(q.add(a * LANES)));
+                }
             }
         }
-        let rest: f32 = data[blocks * READ_BLOCK..].iter().sum();
+        let rest: f32 = data[blocks * S * READ_BLOCK..].iter().sum();
         V::add(V::add(acc[0], acc[1]), V::add(acc[2], acc[3])).sum_tree() + rest
     }
 }
@@ -77,17 +83,17 @@ mod x86 {
     /// # Safety
     /// The CPU has AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn read_avx2(data: &[f32]) -> f32 {
+    pub(super) unsafe fn read_avx2<const S: usize>(data: &[f32]) -> f32 {
         // SAFETY: forwarded contract.
-        unsafe { read_sum::<Avx2x2>(data) }
+        unsafe { read_sum::<Avx2x2, S>(data) }
     }
 
     /// # Safety
     /// The CPU has AVX-512 F, VL, BW and DQ.
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-    pub(super) unsafe fn read_avx512(data: &[f32]) -> f32 {
+    pub(super) unsafe fn read_avx512<const S: usize>(data: &[f32]) -> f32 {
         // SAFETY: forwarded contract.
-        unsafe { read_sum::<Avx512>(data) }
+        unsafe { read_sum::<Avx512, S>(data) }
     }
 
     /// # Safety
@@ -107,19 +113,28 @@ mod x86 {
     }
 }
 
-/// The sum of `data`, read on `path`.
-pub fn read_on(path: Path, data: &[f32]) -> f32 {
+/// The sum of `data`, read on `path` as `S` parts side by side.
+pub fn read_on<const S: usize>(path: Path, data: &[f32]) -> f32 {
     match path {
         // SAFETY: the portable path needs no CPU feature.
-        Path::Scalar => unsafe { read_sum::<Scalar16>(data) },
+        Path::Scalar => unsafe { read_sum::<Scalar16, S>(data) },
         // SAFETY: `Path::Avx2Fma`/`Avx512` exist only where `detect`/`available` saw the features.
         #[cfg(target_arch = "x86_64")]
-        Path::Avx2Fma => unsafe { x86::read_avx2(data) },
+        Path::Avx2Fma => unsafe { x86::read_avx2::<S>(data) },
         #[cfg(target_arch = "x86_64")]
-        Path::Avx512 => unsafe { x86::read_avx512(data) },
+        Path::Avx512 => unsafe { x86::read_avx512::<S>(data) },
         // SAFETY: NEON is part of every aarch64 target.
         #[cfg(target_arch = "aarch64")]
-        Path::Neon => unsafe { read_sum::<super::simd::Neon4>(data) },
+        Path::Neon => unsafe { read_sum::<super::simd::Neon4, S>(data) },
+    }
+}
+
+/// One read of `data` on `path` in `streams` parts side by side (1, 4 or 8).
+fn read_streams(path: Path, data: &[f32], streams: usize) -> f32 {
+    match streams {
+        1 => read_on::<1>(path, data),
+        4 => read_on::<4>(path, data),
+        _ => read_on::<8>(path, data),
     }
 }
 
@@ -143,35 +158,43 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median seconds over `repeats` reads of all of `data`, split into `threads` contiguous
-/// parts read at once on `pool` (or on this thread when `pool` is `None`).
+/// Seconds one read of all of `data` takes, split into `threads` contiguous parts read at
+/// once on `pool` (or on this thread when `pool` is `None`): the median of `repeats` reads, for
+/// the fastest of the read orders tried (one stream, or 4 or 8 parts side by side: where the
+/// buffer lives in L3 or DRAM more streams in flight read faster; on the AMD EPYC of issue 22,
+/// 20 MB from L3 at 20–34 GB/s in one stream and 50 GB/s in four).
 pub fn read_seconds(path: Path, data: &[f32], pool: Option<&rayon::ThreadPool>, repeats: usize) -> f64 {
     let threads = pool.map_or(1, rayon::ThreadPool::current_num_threads);
     let per = data.len().div_ceil(threads).max(1);
-    let once = || match pool {
-        None => {
-            black_box(read_on(path, data));
-        }
-        Some(pool) => pool.install(|| {
-            rayon::scope(|s| {
-                for part in data.chunks(per) {
-                    s.spawn(move |_| {
-                        black_box(read_on(path, part));
-                    });
+    READ_ORDERS
+        .iter()
+        .map(|&streams| {
+            let once = || match pool {
+                None => {
+                    black_box(read_streams(path, data, streams));
                 }
-            })
-        }),
-    };
-    once();
-    median(
-        (0..repeats.max(1))
-            .map(|_| {
-                let t = Instant::now();
-                once();
-                t.elapsed().as_secs_f64()
-            })
-            .collect(),
-    )
+                Some(pool) => pool.install(|| {
+                    rayon::scope(|s| {
+                        for part in data.chunks(per) {
+                            s.spawn(move |_| {
+                                black_box(read_streams(path, part, streams));
+                            });
+                        }
+                    })
+                }),
+            };
+            once();
+            median(
+                (0..repeats.max(1))
+                    .map(|_| {
+                        let t = Instant::now();
+                        once();
+                        t.elapsed().as_secs_f64()
+                    })
+                    .collect(),
+            )
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Fused multiply-adds per second (one FMA = one multiply-add on one f32 lane) on `path`,
@@ -219,7 +242,9 @@ mod tests {
             let data: Vec<f32> = (0..n).map(|i| (i % 7) as f32).collect();
             let want: f32 = data.iter().sum();
             for path in Path::available() {
-                assert_eq!(read_on(path, &data), want, "{path:?}, {n} floats");
+                for streams in READ_ORDERS {
+                    assert_eq!(read_streams(path, &data, streams), want, "{path:?}, {streams} streams, {n} floats");
+                }
             }
         }
     }

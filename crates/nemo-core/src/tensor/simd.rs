@@ -48,6 +48,8 @@ pub(crate) trait Lanes16: Copy {
     /// Whether a tile widens and uses one panel's weights at a time (`matmul.rs`): where the
     /// register file cannot hold every panel's widened weights beside the accumulators.
     const WIDEN_PER_PANEL: bool = false;
+    /// f32 tokens from which a product's tiles prefetch the next panel group (`matmul.rs`).
+    const PREFETCH_FROM_TOKENS: usize = 8;
     /// # Safety (all methods)
     /// The CPU has this path's features; pointers cover 16 elements.
     unsafe fn zero() -> Self;
@@ -139,6 +141,10 @@ mod x86 {
 
     impl Lanes16 for Avx2x2 {
         const WIDEN_PER_PANEL: bool = true;
+        // One frame's five encoder tokens (a one-panel tile of 5 tokens, one stream of
+        // weights): f32 one thread 850–910 → 600–810 µs over three interleaved rounds on the
+        // AMD EPYC (Zen 3, a noisy shared L3).
+        const PREFETCH_FROM_TOKENS: usize = 4;
         #[inline(always)]
         unsafe fn sum_tree(self) -> f32 {
             // SAFETY: AVX checked by the caller. Lanes 0–7 plus lanes 8–15, then the rest.
