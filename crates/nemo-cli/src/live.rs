@@ -52,6 +52,11 @@ pub struct Args {
     /// Refinement onto the observed head and hands: none, l2, robust, auto.
     #[arg(long, default_value = "auto")]
     fit: FitMode,
+    /// Keep the weight matrices as bf16 (f32 arithmetic): half the bytes a frame reads, so a
+    /// frame whose weights left the caches while the bridge waited for the next datagram
+    /// takes about half as long (BENCHMARKS.md, "nemo live"); bodies within a degree of f32's.
+    #[arg(long)]
+    bf16: bool,
     /// Seconds between status lines.
     #[arg(long, default_value_t = 5.0)]
     status_every: f64,
@@ -124,7 +129,8 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 pub fn run(args: &Args) -> Result<()> {
     let trackers = Tracker::parse_list(&args.trackers).map_err(|e| anyhow::anyhow!("--trackers: {e}"))?;
     anyhow::ensure!(args.speed > 0.0 && args.speed.is_finite(), "--speed must be positive, got {}", args.speed);
-    let model = HmdNemo::load(&args.weights)?;
+    let loaded = HmdNemo::load(&args.weights)?;
+    let model = if args.bf16 { loaded.to_bf16() } else { loaded };
     let mut session = RefinedSession::new(&model, args.fit);
     session.session_mut().set_user_height(match args.user_height {
         Some(h) => UserHeight::Given(h),
