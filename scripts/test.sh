@@ -6,9 +6,14 @@ bash scripts/setup.sh
 if cargo fmt --version >/dev/null 2>&1; then
   echo "== cargo fmt --check =="
   cargo fmt --all --check
+  cargo fmt --manifest-path crates/nemo-bevy/Cargo.toml --check
 fi
 echo "== cargo test =="
 cargo test --workspace --release
+# The Bevy plugin is its own workspace (own lock and target/). Its tests are headless, so CI
+# builds it without the `window` feature (no renderer, no winit): BENCHMARKS.md has both times.
+echo "== nemo-bevy: cargo test (headless) =="
+cargo test --release --no-default-features --manifest-path crates/nemo-bevy/Cargo.toml
 echo "== exports through the Khronos glTF Validator =="
 bash scripts/check_exports.sh
 echo "== pytest =="

@@ -3,7 +3,10 @@
 //! per `App::update`, the network, the fit, retargeting + bone writes and Bevy's transform
 //! propagation timed apart; medians over the measured frames.
 //!
-//! `cargo run --release --manifest-path crates/nemo-bevy/Cargo.toml --no-default-features --example bench -- [AVATARS...] [--frames N] [--threads T]`
+//! `cargo run --release --manifest-path crates/nemo-bevy/Cargo.toml --no-default-features --example bench -- [AVATARS...] [--frames N] [--threads T] [--log walk-mc.nemolog]`
+//!
+//! The default log is the HT demo (hands often out of view); the MC one has both hands tracked
+//! throughout, so the fit has both hands to fit every frame.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -26,12 +29,14 @@ struct Propagation {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut counts = Vec::new();
     let (mut frames, mut threads, mut warmup) = (300usize, 1usize, 30usize);
+    let mut log_name = "walk-ht.nemolog".to_string();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--frames" => frames = args.next().ok_or("--frames N")?.parse()?,
             "--threads" => threads = args.next().ok_or("--threads T")?.parse()?,
             "--warmup" => warmup = args.next().ok_or("--warmup N")?.parse()?,
+            "--log" => log_name = args.next().ok_or("--log NAME (in demo/)")?,
             n => counts.push(n.parse::<usize>()?),
         }
     }
@@ -39,10 +44,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         counts = vec![1, 16];
     }
     let model = model();
-    let walk = log("walk-ht.nemolog");
+    let walk = log(&log_name);
     let (_, avatar, bytes) = mannequin();
     println!(
-        "{:>7} {:>9} {:>9} {:>9} {:>14} {:>11} {:>12}   (medians over {frames} frames, ms; threads {threads})",
+        "{:>7} {:>9} {:>9} {:>9} {:>14} {:>11} {:>12}   (medians over {frames} frames of {log_name}, ms; threads {threads})",
         "avatars", "update", "network", "fit", "retarget+write", "propagate", "other Bevy"
     );
     for &n in &counts {

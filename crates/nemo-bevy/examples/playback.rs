@@ -93,13 +93,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ),
         plugin,
     ));
-    let character = app
-        .world_mut()
-        .spawn((
-            WorldAssetRoot(app.world().resource::<AssetServer>().load(GltfAssetLabel::Scene(0).from_asset(file))),
-            avatar,
-        ))
-        .id();
+    let scene = app.world().resource::<AssetServer>().load(GltfAssetLabel::Scene(0).from_asset(file));
+    let character = app.world_mut().spawn((WorldAssetRoot(scene), avatar)).id();
     app.insert_resource(Playback {
         log,
         started_s: None,
@@ -110,11 +105,49 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         shot_taken_at: None,
         update_s: Vec::new(),
     })
-    .add_systems(Startup, setup)
-    .add_systems(Update, (feed_headset, follow_camera, screenshot))
-    .add_systems(Last, report_timings);
+    .add_systems(Startup, setup);
+    register_gltf_world_types(&mut app);
+    app.add_systems(Update, (feed_headset, follow_camera, screenshot)).add_systems(Last, report_timings);
     app.run();
     Ok(())
+}
+
+/// The components Bevy's glTF loader puts in a scene's world: spawning that world needs their
+/// reflection registered. Bevy's `reflect_auto_register` feature (in its default features)
+/// does it for every type; it is left off here because it rebuilds nearly all of Bevy.
+fn register_gltf_world_types(app: &mut App) {
+    use bevy::camera::primitives::Aabb;
+    use bevy::camera::visibility::{DynamicSkinnedMeshBounds, InheritedVisibility, NoFrustumCulling, ViewVisibility};
+    use bevy::gltf::{
+        GltfExtras, GltfMaterialExtras, GltfMaterialName, GltfMeshExtras, GltfMeshName, GltfSceneExtras, GltfSceneName,
+    };
+    use bevy::mesh::morph::{MeshMorphWeights, MorphWeights};
+    use bevy::mesh::skinning::SkinnedMesh;
+    use bevy::transform::components::TransformTreeChanged;
+    app.register_type::<Name>()
+        .register_type::<Transform>()
+        .register_type::<GlobalTransform>()
+        .register_type::<TransformTreeChanged>()
+        .register_type::<ChildOf>()
+        .register_type::<Children>()
+        .register_type::<Visibility>()
+        .register_type::<InheritedVisibility>()
+        .register_type::<ViewVisibility>()
+        .register_type::<Aabb>()
+        .register_type::<NoFrustumCulling>()
+        .register_type::<DynamicSkinnedMeshBounds>()
+        .register_type::<Mesh3d>()
+        .register_type::<MeshMaterial3d<StandardMaterial>>()
+        .register_type::<SkinnedMesh>()
+        .register_type::<MorphWeights>()
+        .register_type::<MeshMorphWeights>()
+        .register_type::<GltfExtras>()
+        .register_type::<GltfSceneExtras>()
+        .register_type::<GltfSceneName>()
+        .register_type::<GltfMeshExtras>()
+        .register_type::<GltfMeshName>()
+        .register_type::<GltfMaterialExtras>()
+        .register_type::<GltfMaterialName>();
 }
 
 fn setup(mut commands: Commands, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>) {
