@@ -228,7 +228,7 @@ fn screenshot(
     }
 }
 
-/// Once a second: what nemo took per update (the network, the fit, the bone writes).
+/// Every 120 frames: what nemo took per update (the network, the fit, the bone writes).
 fn report_timings(
     timings: Res<NemoTimings>,
     mut playback: ResMut<Playback>,
@@ -237,7 +237,7 @@ fn report_timings(
     if timings.frames > 0 {
         playback.update_s.push(timings.network_s + timings.fit_s + timings.retarget_s + timings.write_s);
     }
-    if frames.0 % 120 == 0 && !playback.update_s.is_empty() {
+    if frames.0.is_multiple_of(120) && !playback.update_s.is_empty() {
         let mut s = std::mem::take(&mut playback.update_s);
         s.sort_by(f64::total_cmp);
         info!(

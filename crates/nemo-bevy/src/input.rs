@@ -18,8 +18,9 @@ pub struct HeadsetSample {
 }
 
 /// The latest headset sample for the avatar on the same entity. Write it whenever the runtime
-/// has a new one (any rate); the plugin resamples to 60 Hz and takes each sample once (a
-/// sample whose time does not move forward is ignored).
+/// has a new one (any rate); the plugin resamples to 60 Hz and takes each sample once: the same
+/// time again is skipped (nothing new this frame), a time that goes backwards or is not finite
+/// is refused with a logged warning.
 #[derive(Component, Debug, Clone, Copy, Default, PartialEq)]
 pub struct HeadsetInput {
     /// `None` until the app writes one: the avatar stays as it was spawned until then.

@@ -19,7 +19,6 @@
 //! ```no_run
 //! use bevy::prelude::*;
 //! use nemo_bevy::{HeadsetInput, NemoAvatar, NemoPlugin};
-//! use nemo_core::headset::{HmdFrame, Pose6};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let plugin = NemoPlugin::load("weights/nemo.safetensors".as_ref())?;   // errors name the file
@@ -28,10 +27,10 @@
 //! app.add_plugins((MinimalPlugins, TransformPlugin, plugin));
 //! // The scene spawned from the same file goes under this entity (e.g. with `SceneRoot`).
 //! let character = app.world_mut().spawn((avatar, Transform::default())).id();
-//! // Each frame, from the headset (OpenXR: `HeadsetInput::set_openxr` with the stage poses):
-//! let head = Pose6 { rotation: Quat::IDENTITY.to_array().into(), position_m: [0.0, 1.6, 0.0].into() };
+//! // Each frame, the headset's stage-space poses as OpenXR gives them (hands: None when lost):
+//! let head = Transform::from_xyz(0.0, 1.6, 0.0);
 //! if let Some(mut input) = app.world_mut().get_mut::<HeadsetInput>(character) {
-//!     input.set(0.0, HmdFrame { head, left_hand: None, right_hand: None });
+//!     input.set_openxr(0.0, &head, None, None);
 //! }
 //! app.update(); // the bones' Transforms are written, then propagated
 //! # Ok(()) }
