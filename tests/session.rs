@@ -144,7 +144,8 @@ fn a_frame_is_13_3_million_multiply_adds() {
     let (hidden, embed, tokens) = (256, 128, 5);
     let embeddings = 5 * (6 + 3 + 6 + 3) * 32;
     let grus = 5 * (embed + hidden) * 3 * hidden;
-    let encoder = 4 * (tokens * (hidden * 3 * hidden + hidden * hidden + 2 * hidden * 512) + 2 * tokens * tokens * hidden);
+    let encoder =
+        4 * (tokens * (hidden * 3 * hidden + hidden * hidden + 2 * hidden * 512) + 2 * tokens * tokens * hidden);
     let tamt = 2 * (2 * hidden * 256 + 256 * 256 + 256 * embed + 256 * 256 + 256 * 9);
     let decoder = 5 * hidden * 512 + 512 * (22 * 6 + 3);
     let want = embeddings + grus + encoder + tamt + decoder;

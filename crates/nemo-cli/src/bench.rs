@@ -122,7 +122,8 @@ pub fn run(args: &Args) -> Result<()> {
         return bench_fit(args, &model);
     }
     let machine = Machine::detect();
-    let pool = (args.threads > 1).then(|| rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()).transpose()?;
+    let pool =
+        (args.threads > 1).then(|| rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()).transpose()?;
     let evictor = args.cold.then(|| Evictor::new(machine.path, machine.last_level_bytes()));
     let evict = || {
         if let Some(e) = &evictor {

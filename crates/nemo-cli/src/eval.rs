@@ -8,7 +8,9 @@ use glam::{Quat, Vec3};
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use nemo_core::dataset::{PreparedClip, prepare_clip, split_clips};
 use nemo_core::headset::{FEATURE_COUNT, HmdFrame, Pose6, hmd_frame_from_body};
-use nemo_core::metrics::{Metrics, ReentryJumps, markdown_table, mean_over_sequences, sequence_metrics};
+use nemo_core::metrics::{
+    Metrics, ReentryJumps, SETTLED_FRAMES, TrackedHandErrors, markdown_table, mean_over_sequences, sequence_metrics,
+};
 use nemo_core::model::{FaultCounts, HmdNemo, Session, body_pose_from_output, is_usable};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 use nemo_core::visibility::{Frustum, Scenario};
@@ -125,29 +127,33 @@ pub fn run(args: &Args) -> Result<()> {
         ProgressStyle::with_template("eval [{bar:40}] {pos}/{len} clips, ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let per_clip: Vec<(Metrics, usize, ReentryJumps, FaultCounts)> = clips
+    let per_clip: Vec<(Metrics, usize, ReentryJumps, TrackedHandErrors, FaultCounts)> = clips
         .par_iter()
         .progress_with(bar)
         .map(|path| {
             let clip = prepare_clip(path, "clip", &skeleton, &Frustum::default())?;
             let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit);
             let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip.motion.poses.iter().map(|p| p.local_rotations).collect();
+            let tracked = tracked(&clip, args.scenario);
             Ok((
                 sequence_metrics(&rot, &gt_rot, &joints, &clip.joints_world_m, f64::from(clip.motion.fps)),
                 clip.motion.len(),
-                ReentryJumps::of_sequence(&joints, &clip.joints_world_m, &tracked(&clip, args.scenario)),
+                ReentryJumps::of_sequence(&joints, &clip.joints_world_m, &tracked),
+                TrackedHandErrors::of_sequence(&joints, &clip.joints_world_m, &tracked),
                 faults,
             ))
         })
         .collect::<Result<_>>()?;
-    let frames = per_clip.iter().map(|(_, n, _, _)| n).sum();
+    let frames = per_clip.iter().map(|(_, n, _, _, _)| n).sum();
     let mut jumps = ReentryJumps::default();
+    let mut hands = TrackedHandErrors::default();
     let mut faults = FaultCounts::default();
-    for (_, _, j, f) in &per_clip {
+    for (_, _, j, h, f) in &per_clip {
         jumps.extend(j);
+        hands.extend(h);
         faults.bad_outputs += f.bad_outputs;
     }
-    let metrics: Vec<Metrics> = per_clip.into_iter().map(|(m, _, _, _)| m).collect();
+    let metrics: Vec<Metrics> = per_clip.into_iter().map(|(m, _, _, _, _)| m).collect();
     let summary = mean_over_sequences(&metrics, frames);
     let label = format!(
         "{} ({}, Rust{})",
@@ -180,6 +186,23 @@ pub fn run(args: &Args) -> Result<()> {
             json["reentry_window_jump_cm"] = pred_cm.into();
             json["reentry_window_jump_gt_cm"] = gt_cm.into();
         }
+        if let Some((pred_cm, gt_cm, events)) = jumps.settle_mean_cm() {
+            println!(
+                "largest per-frame arm displacement over frames {}–{} after a re-entry: {pred_cm:.2} cm (ground truth {gt_cm:.2} cm) over {events} re-entries",
+                nemo_core::metrics::REENTRY_WINDOW_FRAMES,
+                nemo_core::metrics::SETTLE_WINDOW_FRAMES - 1
+            );
+            json["reentry_settle_jump_cm"] = pred_cm.into();
+            json["reentry_settle_jump_gt_cm"] = gt_cm.into();
+        }
+    }
+    if let Some(settled_cm) = hands.settled_median_cm() {
+        println!(
+            "tracked hands, after {SETTLED_FRAMES} tracked frames: median wrist error {settled_cm:.2} cm over {} hand-frames",
+            hands.settled_m.len()
+        );
+        json["tracked_hand_settled_cm"] = settled_cm.into();
+        json["tracked_hand_error_since_reentry_cm"] = hands.curve_cm().into();
     }
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&json)?)

@@ -131,10 +131,18 @@ pub struct ReentryJumps {
     /// smoother merely postpones shows here.
     pub predicted_window_m: Vec<f64>,
     pub ground_truth_window_m: Vec<f64>,
+    /// The same over frames [`REENTRY_WINDOW_FRAMES`] … [`SETTLE_WINDOW_FRAMES`] − 1 after
+    /// the re-entry (while the hand stays tracked, where the clip is that long): a jump that
+    /// a fit settling onto the hand after its easing would make shows here.
+    pub predicted_settle_m: Vec<f64>,
+    pub ground_truth_settle_m: Vec<f64>,
 }
 
 /// Frames (at 60 Hz: 1/6 s) over which [`ReentryJumps`] also looks for a postponed jump.
 pub const REENTRY_WINDOW_FRAMES: usize = 10;
+/// Frames (at 60 Hz: 2/3 s) from a re-entry through which [`ReentryJumps`] looks for a jump
+/// after the first window.
+pub const SETTLE_WINDOW_FRAMES: usize = 40;
 
 impl ReentryJumps {
     pub fn of_sequence(pred_p: &[[Vec3; JOINT_COUNT]], gt_p: &[[Vec3; JOINT_COUNT]], tracked: &[[bool; 2]]) -> Self {
@@ -157,6 +165,17 @@ impl ReentryJumps {
                     }
                     out.predicted_window_m.push(p);
                     out.ground_truth_window_m.push(g);
+                    let end = (t + SETTLE_WINDOW_FRAMES).min(n);
+                    let settle: Vec<usize> = (t..end).take_while(|&k| tracked[k][hand]).collect();
+                    if settle.len() > REENTRY_WINDOW_FRAMES {
+                        let (mut p, mut g) = (0.0f64, 0.0f64);
+                        for &k in &settle[REENTRY_WINDOW_FRAMES..] {
+                            p = p.max(jump(pred_p, k, arm));
+                            g = g.max(jump(gt_p, k, arm));
+                        }
+                        out.predicted_settle_m.push(p);
+                        out.ground_truth_settle_m.push(g);
+                    }
                 }
             }
         }
@@ -168,6 +187,8 @@ impl ReentryJumps {
         self.ground_truth_m.extend_from_slice(&other.ground_truth_m);
         self.predicted_window_m.extend_from_slice(&other.predicted_window_m);
         self.ground_truth_window_m.extend_from_slice(&other.ground_truth_window_m);
+        self.predicted_settle_m.extend_from_slice(&other.predicted_settle_m);
+        self.ground_truth_settle_m.extend_from_slice(&other.ground_truth_settle_m);
     }
 
     pub fn events(&self) -> usize {
@@ -185,11 +206,91 @@ impl ReentryJumps {
         self.means_cm(&self.predicted_window_m, &self.ground_truth_window_m)
     }
 
+    /// Mean over the re-entries whose hand stayed tracked past the first window, of the largest
+    /// displacement after it (`SETTLE_WINDOW_FRAMES`), and how many those were.
+    pub fn settle_mean_cm(&self) -> Option<(f64, f64, usize)> {
+        let n = self.predicted_settle_m.len();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
+        (n > 0).then(|| (mean(&self.predicted_settle_m), mean(&self.ground_truth_settle_m), n))
+    }
+
     fn means_cm(&self, predicted_m: &[f64], ground_truth_m: &[f64]) -> Option<(f64, f64)> {
         let n = self.events();
         let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
         (n > 0).then(|| (mean(predicted_m), mean(ground_truth_m)))
     }
+}
+
+/// Frames (at 60 Hz: 0.25 s) after which a tracked hand counts as settled on its observation
+/// ([`TrackedHandErrors`]).
+pub const SETTLED_FRAMES: usize = 15;
+/// Frames after a re-entry (2 s at 60 Hz) that [`TrackedHandErrors::curve_cm`] follows.
+pub const SETTLING_CURVE_FRAMES: usize = 120;
+
+/// How far each tracked hand's predicted wrist is from the observed (true) wrist, by how long
+/// the hand has been tracked: what a user sees as "the avatar's hand is not on mine".
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrackedHandErrors {
+    /// Wrist errors [m] of every hand-frame tracked for at least [`SETTLED_FRAMES`] without a
+    /// break (since it came back, or since the clip began).
+    pub settled_m: Vec<f64>,
+    /// Wrist errors [m] at each frame 0, 1, …, [`SETTLING_CURVE_FRAMES`] − 1 after a re-entry
+    /// (frame 0 is the first tracked frame), while the hand stays tracked.
+    pub since_reentry_m: Vec<Vec<f64>>,
+}
+
+impl TrackedHandErrors {
+    pub fn of_sequence(pred_p: &[[Vec3; JOINT_COUNT]], gt_p: &[[Vec3; JOINT_COUNT]], tracked: &[[bool; 2]]) -> Self {
+        let mut out = Self { settled_m: Vec::new(), since_reentry_m: vec![Vec::new(); SETTLING_CURVE_FRAMES] };
+        let n = pred_p.len().min(gt_p.len()).min(tracked.len());
+        for (hand, wrist) in [(0, ARM_JOINTS[0][2]), (1, ARM_JOINTS[1][2])] {
+            // Frames tracked without a break, and whether the run began with a re-entry.
+            let (mut run, mut after_reentry) = (0usize, false);
+            for t in 0..n {
+                if !tracked[t][hand] {
+                    (run, after_reentry) = (0, true);
+                    continue;
+                }
+                let error_m = f64::from((pred_p[t][wrist] - gt_p[t][wrist]).length());
+                if after_reentry && run < SETTLING_CURVE_FRAMES {
+                    out.since_reentry_m[run].push(error_m);
+                }
+                run += 1;
+                if run > SETTLED_FRAMES {
+                    out.settled_m.push(error_m);
+                }
+            }
+        }
+        out
+    }
+
+    pub fn extend(&mut self, other: &Self) {
+        self.settled_m.extend_from_slice(&other.settled_m);
+        for (mine, theirs) in self.since_reentry_m.iter_mut().zip(&other.since_reentry_m) {
+            mine.extend_from_slice(theirs);
+        }
+        if self.since_reentry_m.is_empty() {
+            self.since_reentry_m = other.since_reentry_m.clone();
+        }
+    }
+
+    /// The median settled wrist error [cm] (`tracked_hand_settled_cm`); `None` when no hand
+    /// is ever tracked that long.
+    pub fn settled_median_cm(&self) -> Option<f64> {
+        median(&self.settled_m).map(|m| m * 100.0)
+    }
+
+    /// The median wrist error [cm] at each frame after a re-entry; `None` where no hand was
+    /// still tracked that many frames after coming back.
+    pub fn curve_cm(&self) -> Vec<Option<f64>> {
+        self.since_reentry_m.iter().map(|v| median(v).map(|m| m * 100.0)).collect()
+    }
+}
+
+fn median(v: &[f64]) -> Option<f64> {
+    let mut sorted = v.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    (!sorted.is_empty()).then(|| sorted[sorted.len() / 2])
 }
 
 /// The Markdown table the Python evaluation prints, one row per (label, summary).
@@ -281,6 +382,50 @@ mod tests {
         let j = ReentryJumps::of_sequence(&late, &p, &tracked);
         assert_eq!(j.predicted_m, vec![0.0, 0.0]);
         assert_eq!(j.predicted_window_m, vec![0.0, f64::from(0.05f32)]); // the right arm does not move
+        assert!(j.settle_mean_cm().is_none(), "no hand stays tracked past the first window");
+    }
+
+    /// A jump 20 frames after a re-entry is past the first window and inside the settle window.
+    #[test]
+    fn a_late_jump_shows_in_the_settle_window_only() {
+        let (_, p) = still(60);
+        let mut late = p.clone();
+        for frame in late.iter_mut().skip(21) {
+            frame[18].x = 0.05;
+        }
+        let tracked: Vec<[bool; 2]> = (0..60).map(|t| [t != 0, true]).collect();
+        let j = ReentryJumps::of_sequence(&late, &p, &tracked);
+        assert_eq!(j.events(), 1);
+        assert_eq!(j.predicted_window_m, vec![0.0]);
+        let (pred_cm, gt_cm, events) = j.settle_mean_cm().unwrap_or_default();
+        assert!((pred_cm - 5.0).abs() < 1e-4 && gt_cm == 0.0 && events == 1, "{pred_cm} {gt_cm} {events}");
+    }
+
+    /// A hand hidden for frames 3–5 and back from 6: the curve starts at 6 with its error
+    /// there, the settled errors are the frames after 15 tracked ones (from the start, and
+    /// from the return), and the other hand, always tracked, settles from frame 15.
+    #[test]
+    fn tracked_hand_errors_follow_time_since_the_return() {
+        let n = 40;
+        let gt = vec![[Vec3::ZERO; JOINT_COUNT]; n];
+        let pred: Vec<[Vec3; JOINT_COUNT]> = (0..n)
+            .map(|t| {
+                let mut p = [Vec3::ZERO; JOINT_COUNT];
+                p[ARM_JOINTS[0][2]] = Vec3::new(0.01 * t as f32, 0.0, 0.0);
+                p[ARM_JOINTS[1][2]] = Vec3::new(0.0, 0.02, 0.0);
+                p
+            })
+            .collect();
+        let tracked: Vec<[bool; 2]> = (0..n).map(|t| [!(3..6).contains(&t), true]).collect();
+        let e = TrackedHandErrors::of_sequence(&pred, &gt, &tracked);
+        assert!((e.since_reentry_m[0][0] - 0.06).abs() < 1e-6, "{:?}", e.since_reentry_m[0]);
+        assert_eq!(e.since_reentry_m[1].len(), 1);
+        assert!(e.since_reentry_m[n - 6].is_empty(), "the curve stops where the clip does");
+        // Left: frames 6 + 15 = 21 … 39 (19 frames); right: 15 … 39 (25 frames).
+        assert_eq!(e.settled_m.len(), 19 + 25);
+        assert!(e.settled_m.iter().any(|&v| (v - 0.21).abs() < 1e-6));
+        assert!(!e.settled_m.iter().any(|&v| (v - 0.20).abs() < 1e-6), "frame 20 is only 14 frames after the return");
+        assert!((e.settled_median_cm().unwrap_or(0.0) - 2.0).abs() < 1e-4);
     }
 
     #[test]

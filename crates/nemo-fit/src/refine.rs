@@ -29,9 +29,11 @@ pub enum FitMode {
     L2,
     /// The paper's robust energy on every tracked hand (its choice with hand tracking).
     Robust,
-    /// As the paper: L2 while the stream looks like motion controllers, robust once a hand has
-    /// dropped out (controllers are always tracked; hand tracking loses hands that leave the
-    /// cameras' view). The head is always observed and always gets L2.
+    /// L2 while the stream looks like motion controllers; once a hand has dropped out (hand
+    /// tracking: controllers are always tracked), the paper's robust loss for a hand that has
+    /// just come back, its scale then growing until the hand is pulled onto its observation as
+    /// by L2 (`FitSettings::settle_frames`; DESIGN.md, "Settling"). The head is always observed
+    /// and always gets L2.
     #[default]
     Auto,
 }
@@ -74,6 +76,14 @@ pub struct FitSettings {
     pub reentry_frames: usize,
     /// The arm anchor's weight on the re-entry frame [m⁻²]; it falls linearly to zero.
     pub reentry_weight: f64,
+    /// `Auto` with hand tracking: the time constant [frames] with which a returned hand's
+    /// target glides from where the refined wrist was heading onto the observation (the gap
+    /// shrinks by e^(−1/τ) a frame; 0: onto the observation at once).
+    pub settle_frames: usize,
+    /// `Auto` with hand tracking: the robust scale [m] of the hand's loss, its weight set so
+    /// the pull near the target is the paper's (b / 2c² = 25 m⁻²): within a few centimetres
+    /// the loss is L2's, and only a target further off than that (a tracking glitch) is let go.
+    pub settled_scale_m: f64,
 }
 
 impl Default for FitSettings {
@@ -85,6 +95,8 @@ impl Default for FitSettings {
             iterations_per_frame: 8,
             reentry_frames: 10,
             reentry_weight: 25.0,
+            settle_frames: 8,
+            settled_scale_m: 0.05,
         }
     }
 }
@@ -111,6 +123,9 @@ pub struct Refiner {
     /// Whether each hand was tracked on the last frame, and frames since it came back.
     tracked: [bool; 2],
     since_reentry: [Option<usize>; 2],
+    /// `Auto` with hand tracking: per hand, the offset [m] of its target from its observation
+    /// while it glides on after a return (`FitSettings::settle_frames`).
+    glide_m: [Option<DVec3>; 2],
     /// The refined arm joints (shoulder, elbow, wrist) of the last two frames, newest first.
     arms_m: [Option<[[DVec3; 3]; 2]>; 2],
     pose: BodyPose,
@@ -131,6 +146,7 @@ impl Refiner {
             hand_dropout_seen: false,
             tracked: [true; 2],
             since_reentry: [None; 2],
+            glide_m: [None; 2],
             arms_m: [None; 2],
             pose: rest_pose(&Skeleton::neutral()),
             report: None,
@@ -152,6 +168,7 @@ impl Refiner {
         self.hand_dropout_seen = false;
         self.tracked = [true; 2];
         self.since_reentry = [None; 2];
+        self.glide_m = [None; 2];
         self.arms_m = [None; 2];
         self.report = None;
     }
@@ -199,15 +216,43 @@ impl Refiner {
         &self.pose
     }
 
-    /// The loss a tracked hand gets this frame.
+    /// The loss a tracked hand gets this frame (`None`: no fit).
     fn hand_loss(&self) -> Option<HandLoss> {
         let robust = HandLoss::Robust(self.settings.robust);
         match self.settings.mode {
             FitMode::None => None,
             FitMode::L2 => Some(HandLoss::L2),
             FitMode::Robust => Some(robust),
-            FitMode::Auto => Some(if self.hand_dropout_seen { robust } else { HandLoss::L2 }),
+            FitMode::Auto if !self.hand_dropout_seen => Some(HandLoss::L2),
+            FitMode::Auto => Some(HandLoss::Robust(self.settling_loss())),
         }
+    }
+
+    /// The settling loss (`FitMode::Auto` with hand tracking): the paper's robust shape at
+    /// `settled_scale_m`, weighted to keep its pull near the target (b / 2c²).
+    fn settling_loss(&self) -> ScaledBarron<f64> {
+        let FitSettings { robust, settled_scale_m, .. } = self.settings;
+        let c = settled_scale_m.max(robust.c);
+        ScaledBarron { a: robust.a, b: robust.b * (c / robust.c).powi(2), c }
+    }
+
+    /// Where each tracked hand is pulled: its observation, or while it glides on after a return
+    /// (`Auto` with hand tracking), the observation plus an offset that starts where the
+    /// refined wrist was heading and shrinks by e^(−1/τ) each frame.
+    fn hand_targets(&mut self, observed_m: [Option<DVec3>; 2]) -> [Option<DVec3>; 2] {
+        let gliding = self.settings.mode == FitMode::Auto && self.hand_dropout_seen && self.settings.settle_frames > 0;
+        let decay = (-1.0 / self.settings.settle_frames.max(1) as f64).exp();
+        std::array::from_fn(|hand| {
+            let target = observed_m[hand]?;
+            self.glide_m[hand] = match (gliding, self.since_reentry[hand], self.glide_m[hand], self.arms_m[hand]) {
+                (false, _, _, _) | (_, None, _, _) => None,
+                // The return: from the wrist's constant-velocity path onto the observation.
+                (true, Some(0), _, Some([last, before])) => Some(last[2] * 2.0 - before[2] - target),
+                (true, Some(_), Some(offset), _) if offset.length() > 1e-4 => Some(offset * decay),
+                _ => None,
+            };
+            Some(target + self.glide_m[hand].unwrap_or(DVec3::ZERO))
+        })
     }
 
     /// Refine `network` (the network's body for `frame`, posed on `skeleton`; `user_scale` =
@@ -220,6 +265,7 @@ impl Refiner {
         let usable = |pose: Option<Pose6>| pose.and_then(|p| checked_pose(&p).ok());
         let hands = [usable(frame.left_hand), usable(frame.right_hand)];
         let arm_anchors = self.arm_anchors(hands.map(|h| h.is_some()));
+        let targets_m = self.hand_targets(hands.map(|h| h.map(|p| p.position_m.as_dvec3())));
         let (Some(head), true, Some(hand_loss)) = (usable(Some(frame.head)), is_finite(network), self.hand_loss())
         else {
             self.pose = *network;
@@ -230,7 +276,7 @@ impl Refiner {
         let eyes_from_head_m = (EYES_FROM_HEAD_JOINT_M * user_scale).as_dvec3();
         let targets = Targets {
             head_m: head.position_m.as_dvec3() - head.rotation.as_dquat() * eyes_from_head_m,
-            hands: hands.map(|h| h.map(|p| (p.position_m.as_dvec3(), hand_loss))),
+            hands: targets_m.map(|t| t.map(|t| (t, hand_loss))),
             arm_anchors,
         };
         let prediction = Prediction::new(&network.local_rotations, network.root_m, skeleton);
