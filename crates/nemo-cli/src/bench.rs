@@ -168,7 +168,7 @@ pub fn run(args: &Args) -> Result<()> {
         args.batch * model.multiply_adds_per_frame(),
         machine.last_level_bytes(),
         args.cold,
-    )?;
+    );
     let (floor, bound) = roof.floor_us();
     let precision = if args.bf16 { "bf16 weights" } else { "f32" };
     let threads = args.threads;

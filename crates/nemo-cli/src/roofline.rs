@@ -3,7 +3,6 @@
 //! cores' FMA peak (the compute floor); its floor is the larger. Both are measured here, on
 //! the kernels' own instruction path and thread count, in the same run as the step.
 
-use anyhow::Result;
 use nemo_core::tensor::kernels::Path;
 use nemo_core::tensor::probe::{fma_per_second, read_on, read_seconds};
 use serde_json::json;
@@ -57,7 +56,7 @@ impl Roofline {
         multiply_adds: usize,
         last_level_bytes: usize,
         cold: bool,
-    ) -> Result<Self> {
+    ) -> Self {
         let weights_like = vec![1.0f32; weight_bytes / 4];
         let memory_floor_us = read_seconds(path, &weights_like, pool, 200) * 1e6;
         drop(weights_like);
@@ -66,7 +65,7 @@ impl Roofline {
         let dram_bytes_per_s = (dram.len() * 4) as f64 / dram_s;
         drop(dram);
         let fma_per_s = fma_per_second(path, pool, 0.1, 5);
-        Ok(Self {
+        Self {
             weight_bytes,
             multiply_adds,
             memory_floor_us,
@@ -75,7 +74,7 @@ impl Roofline {
             compute_floor_us: multiply_adds as f64 / fma_per_s * 1e6,
             fma_per_s,
             cold,
-        })
+        }
     }
 
     /// The floor the step is held against, and which bound it is.

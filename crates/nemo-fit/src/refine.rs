@@ -30,10 +30,10 @@ pub enum FitMode {
     /// The paper's robust energy on every tracked hand (its choice with hand tracking).
     Robust,
     /// L2 while the stream looks like motion controllers; once a hand has dropped out (hand
-    /// tracking: controllers are always tracked), the paper's robust loss for a hand that has
-    /// just come back, its scale then growing until the hand is pulled onto its observation as
-    /// by L2 (`FitSettings::settle_frames`; DESIGN.md, "Settling"). The head is always observed
-    /// and always gets L2.
+    /// tracking: controllers are always tracked), a hand that comes back is pulled onto a target
+    /// that glides from the wrist's course onto the observation (`FitSettings::settle_frames`),
+    /// with the paper's robust shape at `settled_scale_m` (DESIGN.md, "Settling"). The head is
+    /// always observed and always gets L2.
     #[default]
     Auto,
 }
@@ -243,7 +243,11 @@ impl Refiner {
         let gliding = self.settings.mode == FitMode::Auto && self.hand_dropout_seen && self.settings.settle_frames > 0;
         let decay = (-1.0 / self.settings.settle_frames.max(1) as f64).exp();
         std::array::from_fn(|hand| {
-            let target = observed_m[hand]?;
+            let Some(target) = observed_m[hand] else {
+                // A hidden hand glides no more: its next return starts a glide of its own.
+                self.glide_m[hand] = None;
+                return None;
+            };
             self.glide_m[hand] = match (gliding, self.since_reentry[hand], self.glide_m[hand], self.arms_m[hand]) {
                 (false, _, _, _) | (_, None, _, _) => None,
                 // The return: from the wrist's constant-velocity path onto the observation.
