@@ -15,6 +15,21 @@ fn nemo(args: &[&std::ffi::OsStr]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_nemo")).args(args).output().unwrap_or_else(|e| panic!("cannot run nemo: {e}"))
 }
 
+/// `nemo run --weights W --log L --out O` and then `extra`.
+fn nemo_run(weights: &Path, log: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> std::process::Output {
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "run".as_ref(),
+        "--weights".as_ref(),
+        weights.as_os_str(),
+        "--log".as_ref(),
+        log.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ];
+    args.extend_from_slice(extra);
+    nemo(&args)
+}
+
 #[test]
 fn every_bad_file_fails_the_cli_with_a_clear_error() {
     let corpus = root().join("tests/bad-input");
@@ -36,15 +51,7 @@ fn every_bad_file_fails_the_cli_with_a_clear_error() {
                 "--out".as_ref(),
                 out.as_os_str(),
             ]),
-            _ => nemo(&[
-                "run".as_ref(),
-                "--weights".as_ref(),
-                file.as_os_str(),
-                "--log".as_ref(),
-                demo.as_os_str(),
-                "--out".as_ref(),
-                out.as_os_str(),
-            ]),
+            _ => nemo_run(&file, &demo, &out, &[]),
         };
         let stderr = String::from_utf8_lossy(&run.stderr);
         if run.status.success() {
@@ -71,17 +78,7 @@ fn a_log_as_windows_tools_write_it_is_accepted() {
 fn out_of_range_threads_are_an_error() {
     let (weights, demo) = (root().join("weights/nemo.pt"), root().join("demo/walk-ht.nemolog"));
     let out = std::env::temp_dir().join(format!("nemo-threads-{}", std::process::id()));
-    let run = nemo(&[
-        "run".as_ref(),
-        "--weights".as_ref(),
-        weights.as_os_str(),
-        "--log".as_ref(),
-        demo.as_os_str(),
-        "--out".as_ref(),
-        out.as_os_str(),
-        "--threads".as_ref(),
-        "0".as_ref(),
-    ]);
+    let run = nemo_run(&weights, &demo, &out, &["--threads".as_ref(), "0".as_ref()]);
     let _ = std::fs::remove_file(&out);
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("0 threads"), "{}", String::from_utf8_lossy(&run.stderr));
@@ -98,19 +95,7 @@ fn run_with_json_weights(log: &Path, weights: &Path, tag: &str) -> (bool, String
         dir.join(format!("nemo-{tag}-{}.jsonl", std::process::id())),
         dir.join(format!("nemo-{tag}-{}.json", std::process::id())),
     );
-    let run = nemo(&[
-        "run".as_ref(),
-        "--weights".as_ref(),
-        weights.as_os_str(),
-        "--log".as_ref(),
-        log.as_os_str(),
-        "--out".as_ref(),
-        out.as_os_str(),
-        "--fit".as_ref(),
-        "none".as_ref(),
-        "--json".as_ref(),
-        json.as_os_str(),
-    ]);
+    let run = nemo_run(weights, log, &out, &["--fit".as_ref(), "none".as_ref(), "--json".as_ref(), json.as_os_str()]);
     let text = format!("{}{}", String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
     let value = std::fs::read_to_string(&json).ok().and_then(|t| serde_json::from_str(&t).ok());
     let _ = (std::fs::remove_file(out), std::fs::remove_file(json));
@@ -159,17 +144,7 @@ fn exports_that_cannot_be_made_are_errors_naming_what_and_leave_nothing() {
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
     let (weights, log) = (root().join("weights/nemo.pt"), root().join("demo/walk-mc.nemolog"));
     let run = |out: &Path, extra: &[&std::ffi::OsStr]| {
-        let mut args: Vec<&std::ffi::OsStr> = vec![
-            "run".as_ref(),
-            "--weights".as_ref(),
-            weights.as_os_str(),
-            "--log".as_ref(),
-            log.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-        ];
-        args.extend_from_slice(extra);
-        let o = nemo(&args);
+        let o = nemo_run(&weights, &log, out, extra);
         (o.status.success(), format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
     };
     let avatar = root().join("tests/bad-input/gltf/not_a_humanoid.glb");

@@ -229,7 +229,7 @@ pub const SETTLING_CURVE_FRAMES: usize = 120;
 
 /// How far each tracked hand's predicted wrist is from the observed (true) wrist, by how long
 /// the hand has been tracked: what a user sees as "the avatar's hand is not on mine".
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TrackedHandErrors {
     /// Wrist errors [m] of every hand-frame tracked for at least [`SETTLED_FRAMES`] without a
     /// break (since it came back, or since the clip began).
@@ -239,9 +239,16 @@ pub struct TrackedHandErrors {
     pub since_reentry_m: Vec<Vec<f64>>,
 }
 
+impl Default for TrackedHandErrors {
+    /// No frames yet, with the curve's [`SETTLING_CURVE_FRAMES`] bins (so merging is one zip).
+    fn default() -> Self {
+        Self { settled_m: Vec::new(), since_reentry_m: vec![Vec::new(); SETTLING_CURVE_FRAMES] }
+    }
+}
+
 impl TrackedHandErrors {
     pub fn of_sequence(pred_p: &[[Vec3; JOINT_COUNT]], gt_p: &[[Vec3; JOINT_COUNT]], tracked: &[[bool; 2]]) -> Self {
-        let mut out = Self { settled_m: Vec::new(), since_reentry_m: vec![Vec::new(); SETTLING_CURVE_FRAMES] };
+        let mut out = Self::default();
         let n = pred_p.len().min(gt_p.len()).min(tracked.len());
         for (hand, wrist) in [(0, ARM_JOINTS[0][2]), (1, ARM_JOINTS[1][2])] {
             // Frames tracked without a break, and whether the run began with a re-entry.
@@ -268,9 +275,6 @@ impl TrackedHandErrors {
         self.settled_m.extend_from_slice(&other.settled_m);
         for (mine, theirs) in self.since_reentry_m.iter_mut().zip(&other.since_reentry_m) {
             mine.extend_from_slice(theirs);
-        }
-        if self.since_reentry_m.is_empty() {
-            self.since_reentry_m = other.since_reentry_m.clone();
         }
     }
 
