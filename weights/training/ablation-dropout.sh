@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
-# The clean hand drop-out ablation (issue 21, item 4): HMD-NeMo from ONE starting point (the
-# nemo-v6 run's last weights, runs/nemo-v6/last.pt: weights/training/v6.sh), three runs that
-# differ only in the drop-out probability P (0, 0.25, 0.5): the same 120 steps, seed 7, peak lr
-# 1e-4 (cosine), mirroring 0.5, v6's loss (rotations x2, jerk 0.01, re-entry 0.5), float32,
-# one thread each. Compared on streamed validation (`nemo eval --subset validation`), never on
-# test. Resumable: re-run with the same argument to continue (checkpoints every 40 steps).
+# The clean hand drop-out ablation (issue 21, item 4), and the nemo-v7 candidates: HMD-NeMo from
+# ONE starting point (the shipped nemo-v4, commit 14a00cb: runs/v4-nemo.pt as weights/training/
+# v5.sh extracts it), three runs that differ only in the drop-out probability P (0, 0.25, 0.5):
+# the same 120 steps, seed 7, peak lr 1e-4 (cosine), mirroring 0.5, float32, one thread each.
+# The loss is v4's (rotations x2) with the re-entry term at v5's weight (0.5) and the jerk term
+# at a fifth of it (0.002): v5 and v6 showed the two terms at 0.5 / 0.01 halve the network's
+# snap and cut jitter, but 660 steps of them at 1.5-3e-4 cost 0.04-0.29 cm of MPJPE. Compared on
+# streamed validation (`nemo eval --subset validation`), never on test. Resumable: re-run with
+# the same argument to continue (checkpoints every 40 steps).
 #   bash weights/training/ablation-dropout.sh 0|0.25|0.5
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+mkdir -p runs
+[[ -f runs/v4-nemo.pt ]] || git show 14a00cb:weights/nemo.pt > runs/v4-nemo.pt
 p=${1:?drop-out probability: 0, 0.25 or 0.5}
 export PYTHONPATH=python
 .venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --model nemo \
-  --out "runs/ablation-dropout-$p" --init runs/nemo-v6/last.pt \
+  --out "runs/ablation-dropout-$p" --init runs/v4-nemo.pt \
   --steps 120 --lr 1e-4 --seed 7 --bf16 off --threads 1 --val-every 40 \
-  --mirror 0.5 --hand-dropout "$p" --rot-weight 2 --jerk-weight 0.01 --reentry-weight 0.5
+  --mirror 0.5 --hand-dropout "$p" --rot-weight 2 --jerk-weight 0.002 --reentry-weight 0.5
