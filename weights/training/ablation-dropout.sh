@@ -9,13 +9,26 @@
 # streamed validation (`nemo eval --subset validation`), never on test. Resumable: re-run with
 # the same argument to continue (checkpoints every 40 steps).
 #   bash weights/training/ablation-dropout.sh 0|0.25|0.5
+# The control: the same run at P with neither new term (v4's loss exactly), to tell what the
+# warm restart costs from what the terms cost:
+#   bash weights/training/ablation-dropout.sh 0.25 control
+# and each term alone, to tell which one costs the accuracy:
+#   bash weights/training/ablation-dropout.sh 0.25 jerk-only|reentry-only
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 mkdir -p runs
 [[ -f runs/v4-nemo.pt ]] || git show 14a00cb:weights/nemo.pt > runs/v4-nemo.pt
 p=${1:?drop-out probability: 0, 0.25 or 0.5}
+terms=(--jerk-weight 0.002 --reentry-weight 0.5) out=runs/ablation-dropout-$p
+case ${2:-} in
+  '') ;;
+  control) terms=() out=runs/ablation-control-$p ;;
+  jerk-only) terms=(--jerk-weight 0.002) out=runs/ablation-jerk-only-$p ;;
+  reentry-only) terms=(--reentry-weight 0.5) out=runs/ablation-reentry-only-$p ;;
+  *) echo "unknown variant '$2' (control, jerk-only, reentry-only)" >&2; exit 2 ;;
+esac
 export PYTHONPATH=python
 .venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --model nemo \
-  --out "runs/ablation-dropout-$p" --init runs/v4-nemo.pt \
+  --out "$out" --init runs/v4-nemo.pt \
   --steps 120 --lr 1e-4 --seed 7 --bf16 off --threads 1 --val-every 40 \
-  --mirror 0.5 --hand-dropout "$p" --rot-weight 2 --jerk-weight 0.002 --reentry-weight 0.5
+  --mirror 0.5 --hand-dropout "$p" --rot-weight 2 "${terms[@]}"
