@@ -14,6 +14,8 @@
 #   bash weights/training/ablation-dropout.sh 0.25 control
 # and each term alone, to tell which one costs the accuracy:
 #   bash weights/training/ablation-dropout.sh 0.25 jerk-only|reentry-only
+# and the jerk term alone at another weight (the next candidate; default 0.002):
+#   bash weights/training/ablation-dropout.sh 0.25 jerk-only 0.01
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 mkdir -p runs
@@ -23,7 +25,9 @@ terms=(--jerk-weight 0.002 --reentry-weight 0.5) out=runs/ablation-dropout-$p
 case ${2:-} in
   '') ;;
   control) terms=() out=runs/ablation-control-$p ;;
-  jerk-only) terms=(--jerk-weight 0.002) out=runs/ablation-jerk-only-$p ;;
+  jerk-only)
+    w=${3:-0.002} terms=(--jerk-weight "${3:-0.002}") out=runs/ablation-jerk-only-$p
+    [[ $w == 0.002 ]] || out=runs/ablation-jerk-$w-$p ;;
   reentry-only) terms=(--reentry-weight 0.5) out=runs/ablation-reentry-only-$p ;;
   *) echo "unknown variant '$2' (control, jerk-only, reentry-only)" >&2; exit 2 ;;
 esac
