@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 from pythonosc.dispatcher import Dispatcher
-from pythonosc.osc_server import ThreadingOSCUDPServer
+from pythonosc.osc_server import BlockingOSCUDPServer
 
 ROOT = Path(__file__).resolve().parents[2]
 NEMO = ROOT / "target" / "release" / "nemo"
@@ -60,7 +60,10 @@ def test_python_osc_receives_vrchat_trackers_that_convert_back_to_nemos_joints(t
 
     dispatcher = Dispatcher()
     dispatcher.set_default_handler(handler)
-    server = ThreadingOSCUDPServer(("127.0.0.1", 0), dispatcher)
+    # One datagram (one bundle, one frame) at a time, in arrival order: the threading server
+    # hands each datagram to its own thread, so two frames' messages could interleave in
+    # `received` and the 18-message slices below would mix frames (seen once in CI).
+    server = BlockingOSCUDPServer(("127.0.0.1", 0), dispatcher)
     port = server.server_address[1]
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
