@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The clean hand drop-out ablation (issue 21, item 4), and the nemo-v7 candidates: HMD-NeMo from
+# The clean hand drop-out ablation (issue 21, item 4; none of its runs shipped): HMD-NeMo from
 # ONE starting point (the shipped nemo-v4, commit 14a00cb: runs/v4-nemo.pt as weights/training/
 # v5.sh extracts it), three runs that differ only in the drop-out probability P (0, 0.25, 0.5):
 # the same 120 steps, seed 7, peak lr 1e-4 (cosine), mirroring 0.5, float32, one thread each.
@@ -26,7 +26,8 @@ case ${2:-} in
   '') ;;
   control) terms=() out=runs/ablation-control-$p ;;
   jerk-only)
-    w=${3:-0.002} terms=(--jerk-weight "${3:-0.002}") out=runs/ablation-jerk-only-$p
+    w=${3:-0.002} out=runs/ablation-jerk-only-$p
+    terms=(--jerk-weight "$w")
     [[ $w == 0.002 ]] || out=runs/ablation-jerk-$w-$p ;;
   reentry-only) terms=(--reentry-weight 0.5) out=runs/ablation-reentry-only-$p ;;
   *) echo "unknown variant '$2' (control, jerk-only, reentry-only)" >&2; exit 2 ;;

@@ -7,8 +7,8 @@
 # back. AvatarPoser continues its v5 run the same 360 steps (equal budget: 3,860 steps each
 # from scratch). float32 (--bf16 off; see v5.sh), one thread each. The v5 runs' folders must
 # be in runs/ (they are not committed; their logs are weights/training/*-v5-log.csv).
-# Resumable: re-run to continue. In progress at the end of 2026-12-18 (logs so far in
-# weights/training/*-v6-log.csv); not evaluated or shipped yet.
+# Resumable: re-run to continue. Finished 2026-12-18 (logs weights/training/*-v6-*); evaluated
+# on validation and not shipped: MPJPE still worse than v4's (the model card, "nemo-v6").
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export PYTHONPATH=python

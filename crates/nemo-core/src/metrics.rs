@@ -151,28 +151,24 @@ impl ReentryJumps {
         let jump = |p: &[[Vec3; JOINT_COUNT]], t: usize, arm: &[usize; 3]| {
             arm.iter().map(|&j| f64::from((p[t][j] - p[t - 1][j]).length())).fold(0.0, f64::max)
         };
+        // The largest jump, predicted and true, over frames `from..to` after the re-entry at `t`
+        // while the hand stays tracked (`None`: it was not tracked that long).
+        let largest = |t: usize, hand: usize, arm: &[usize; 3], from: usize, to: usize| {
+            let frames = (t..(t + to).min(n)).take_while(|&k| tracked[k][hand]).skip(from);
+            frames.fold(None, |most: Option<(f64, f64)>, k| {
+                let (p, g) = most.unwrap_or((0.0, 0.0));
+                Some((p.max(jump(pred_p, k, arm)), g.max(jump(gt_p, k, arm))))
+            })
+        };
         for t in 1..n {
             for (hand, arm) in ARM_JOINTS.iter().enumerate() {
                 if tracked[t][hand] && !tracked[t - 1][hand] {
                     out.predicted_m.push(jump(pred_p, t, arm));
                     out.ground_truth_m.push(jump(gt_p, t, arm));
-                    let end = (t + REENTRY_WINDOW_FRAMES).min(n);
-                    let window = (t..end).take_while(|&k| tracked[k][hand]);
-                    let (mut p, mut g) = (0.0f64, 0.0f64);
-                    for k in window {
-                        p = p.max(jump(pred_p, k, arm));
-                        g = g.max(jump(gt_p, k, arm));
-                    }
+                    let (p, g) = largest(t, hand, arm, 0, REENTRY_WINDOW_FRAMES).unwrap_or((0.0, 0.0));
                     out.predicted_window_m.push(p);
                     out.ground_truth_window_m.push(g);
-                    let end = (t + SETTLE_WINDOW_FRAMES).min(n);
-                    let settle: Vec<usize> = (t..end).take_while(|&k| tracked[k][hand]).collect();
-                    if settle.len() > REENTRY_WINDOW_FRAMES {
-                        let (mut p, mut g) = (0.0f64, 0.0f64);
-                        for &k in &settle[REENTRY_WINDOW_FRAMES..] {
-                            p = p.max(jump(pred_p, k, arm));
-                            g = g.max(jump(gt_p, k, arm));
-                        }
+                    if let Some((p, g)) = largest(t, hand, arm, REENTRY_WINDOW_FRAMES, SETTLE_WINDOW_FRAMES) {
                         out.predicted_settle_m.push(p);
                         out.ground_truth_settle_m.push(g);
                     }
@@ -198,24 +194,23 @@ impl ReentryJumps {
     /// Mean over the events (pooled over sequences: a clip with many re-entries weighs by them),
     /// in cm, predicted and ground truth; `None` when no hand re-enters.
     pub fn mean_cm(&self) -> Option<(f64, f64)> {
-        self.means_cm(&self.predicted_m, &self.ground_truth_m)
+        Self::means_cm(&self.predicted_m, &self.ground_truth_m)
     }
 
     /// [`Self::mean_cm`] of the window maxima.
     pub fn window_mean_cm(&self) -> Option<(f64, f64)> {
-        self.means_cm(&self.predicted_window_m, &self.ground_truth_window_m)
+        Self::means_cm(&self.predicted_window_m, &self.ground_truth_window_m)
     }
 
     /// Mean over the re-entries whose hand stayed tracked past the first window, of the largest
     /// displacement after it (`SETTLE_WINDOW_FRAMES`), and how many those were.
     pub fn settle_mean_cm(&self) -> Option<(f64, f64, usize)> {
-        let n = self.predicted_settle_m.len();
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
-        (n > 0).then(|| (mean(&self.predicted_settle_m), mean(&self.ground_truth_settle_m), n))
+        let (p, g) = Self::means_cm(&self.predicted_settle_m, &self.ground_truth_settle_m)?;
+        Some((p, g, self.predicted_settle_m.len()))
     }
 
-    fn means_cm(&self, predicted_m: &[f64], ground_truth_m: &[f64]) -> Option<(f64, f64)> {
-        let n = self.events();
+    fn means_cm(predicted_m: &[f64], ground_truth_m: &[f64]) -> Option<(f64, f64)> {
+        let n = predicted_m.len();
         let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64 * 100.0;
         (n > 0).then(|| (mean(predicted_m), mean(ground_truth_m)))
     }
