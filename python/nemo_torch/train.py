@@ -198,12 +198,13 @@ def main(argv=None):
                         "sampler_rng": sampler.rng.bit_generator.state, "torch_rng": torch.get_rng_state(), "args": vars(args)}, tmp)
             os.replace(tmp, ckpt_path)
         with open(log_path, "a", newline="") as f:
-            csv.writer(f).writerow([step, f"{elapsed:.1f}", f"{lr:.2e}", f"{float(loss):.5f}"]
-                                   + [f"{float(parts[k]):.5f}" if k in parts else "" for k in TERMS]
+            # Detached: float() of a tensor that needs a gradient warns on every step.
+            csv.writer(f).writerow([step, f"{elapsed:.1f}", f"{lr:.2e}", f"{float(loss.detach()):.5f}"]
+                                   + [f"{float(torch.as_tensor(parts[k]).detach()):.5f}" if k in parts else "" for k in TERMS]
                                    + [f"{val_loss:.5f}" if val_loss != "" else ""])
         if val_loss != "":
             plot(log_path, os.path.join(args.out, "curves.png"), f"{args.model} training")
-        bar.set_postfix(loss=f"{float(loss):.4f}", val=f"{best:.4f}", s_per_step=f"{time.time() - t0:.2f}")
+        bar.set_postfix(loss=f"{float(loss.detach()):.4f}", val=f"{best:.4f}", s_per_step=f"{time.time() - t0:.2f}")
         bar.update(1)
     bar.close()
     print(f"done: {step} steps, {elapsed / 60:.1f} min, best validation loss {best:.5f}")

@@ -16,12 +16,17 @@
 #   bash weights/training/ablation-dropout.sh 0.25 jerk-only|reentry-only
 # and the jerk term alone at another weight (the next candidate; default 0.002):
 #   bash weights/training/ablation-dropout.sh 0.25 jerk-only 0.01
+# and AvatarPoser from its v4 weights at the same budget and augmentations (the baseline any of
+# these would ship beside: equal steps x batch from equal starts):
+#   bash weights/training/ablation-dropout.sh 0.25 avatarposer
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 mkdir -p runs
-[[ -f runs/v4-nemo.pt ]] || git show 14a00cb:weights/nemo.pt > runs/v4-nemo.pt
+for m in nemo avatarposer; do
+  [[ -f runs/v4-$m.pt ]] || git show 14a00cb:weights/$m.pt > runs/v4-$m.pt
+done
 p=${1:?drop-out probability: 0, 0.25 or 0.5}
-terms=(--jerk-weight 0.002 --reentry-weight 0.5) out=runs/ablation-dropout-$p
+model=nemo terms=(--jerk-weight 0.002 --reentry-weight 0.5) out=runs/ablation-dropout-$p
 case ${2:-} in
   '') ;;
   control) terms=() out=runs/ablation-control-$p ;;
@@ -30,10 +35,12 @@ case ${2:-} in
     terms=(--jerk-weight "$w")
     [[ $w == 0.002 ]] || out=runs/ablation-jerk-$w-$p ;;
   reentry-only) terms=(--reentry-weight 0.5) out=runs/ablation-reentry-only-$p ;;
-  *) echo "unknown variant '$2' (control, jerk-only, reentry-only)" >&2; exit 2 ;;
+  avatarposer) model=avatarposer terms=() out=runs/ablation-avatarposer-$p ;;
+  *) echo "unknown variant '$2' (control, jerk-only, reentry-only, avatarposer)" >&2; exit 2 ;;
 esac
+[[ $model == nemo ]] && terms+=(--rot-weight 2)
 export PYTHONPATH=python
-.venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --model nemo \
-  --out "$out" --init runs/v4-nemo.pt \
+.venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --model "$model" \
+  --out "$out" --init "runs/v4-$model.pt" \
   --steps 120 --lr 1e-4 --seed 7 --bf16 off --threads 1 --val-every 40 \
-  --mirror 0.5 --hand-dropout "$p" --rot-weight 2 "${terms[@]}"
+  --mirror 0.5 --hand-dropout "$p" "${terms[@]}"
