@@ -153,3 +153,62 @@ fn a_frame_is_13_3_million_multiply_adds() {
     assert_eq!(model().multiply_adds_per_frame(), want);
     assert_eq!(model().to_bf16().multiply_adds_per_frame(), want);
 }
+
+/// The session's re-entry easing on the hand-tracking demo: a raw session (easing 0) and an
+/// eased one see the same frames; they differ only on the first `REENTRY_EASING_FRAMES` frames
+/// after a hand comes back into view (the network's state is the same in both), where the
+/// eased arm moves less on the return frame than the network's own: it goes 1/6 of the way to
+/// the network's arm then (with the truth's own motion on top, so not 1/6 of the jump; 5.35
+/// against 8.55 cm on this demo's one return), and at least a quarter less must show.
+#[test]
+fn reentry_easing_changes_only_the_frames_after_a_return_and_shrinks_the_jump() {
+    use nemo_core::model::REENTRY_EASING_FRAMES;
+    let m = model();
+    let log = demo("walk-ht.nemolog");
+    let mut raw = Session::new(&m);
+    raw.set_reentry_easing(0).unwrap_or_else(|e| panic!("{e}"));
+    let mut eased = Session::new(&m);
+    // A batch eases each stream as its own session does.
+    let mut batch = nemo_core::model::SessionBatch::new(&m, 2);
+    assert!(eased.set_reentry_easing(nemo_core::model::MAX_REENTRY_EASING_FRAMES + 1).is_err());
+    let seen = |f: &HmdFrame| [f.left_hand.is_some(), f.right_hand.is_some()];
+    let arms = [
+        [joint::LEFT_SHOULDER, joint::LEFT_ELBOW, joint::LEFT_WRIST],
+        [joint::RIGHT_SHOULDER, joint::RIGHT_ELBOW, joint::RIGHT_WRIST],
+    ];
+    let (mut seen_for, mut returns, mut eased_frames) = ([u32::MAX; 2], 0, 0);
+    let (mut raw_jump_m, mut eased_jump_m) = (0.0f32, 0.0f32);
+    let (mut raw_prev, mut eased_prev) = (*raw.pose(), *eased.pose());
+    for (k, frame) in log.frames.iter().enumerate() {
+        let (r, e) = (*raw.step(&frame.hmd), *eased.step(&frame.hmd));
+        let bodies = batch.step(&[frame.hmd, frame.hmd]).unwrap_or_else(|err| panic!("{err}"));
+        assert!(bodies[0] == e && bodies[1] == e, "frame {k}: the batch's body is not the eased session's");
+        let mut easing_now = false;
+        for (hand, now) in seen(&frame.hmd).into_iter().enumerate() {
+            seen_for[hand] = if now { seen_for[hand].saturating_add(1) } else { 0 };
+            easing_now |= (1..=REENTRY_EASING_FRAMES).contains(&seen_for[hand]);
+            if seen_for[hand] == 1 && k > 0 {
+                returns += 1;
+                let moved = |a: &BodyPose, b: &BodyPose| {
+                    arms[hand].iter().map(|&j| (a.joints_m[j] - b.joints_m[j]).length()).fold(0.0f32, f32::max)
+                };
+                raw_jump_m += moved(&r, &raw_prev);
+                eased_jump_m += moved(&e, &eased_prev);
+            }
+        }
+        if easing_now {
+            eased_frames += usize::from(e != r);
+        } else {
+            assert_eq!(e, r, "frame {k}: no hand is returning, yet the eased body is not the network's");
+        }
+        (raw_prev, eased_prev) = (r, e);
+    }
+    assert!(returns > 0, "the demo has no hand coming back into view");
+    assert!(eased_frames > 0, "nothing was eased over {returns} returns");
+    assert!(
+        eased_jump_m < 0.75 * raw_jump_m,
+        "mean jump on a return: eased {:.2} cm, network {:.2} cm over {returns} returns",
+        100.0 * eased_jump_m / returns as f32,
+        100.0 * raw_jump_m / returns as f32
+    );
+}

@@ -60,7 +60,11 @@ fn golden() -> BTreeMap<String, String> {
 }
 
 fn replay(program: &Path, frames: &Path, fit: u32) -> String {
+    // The program finds the library by its rpath (this test's deps folder). cargo's
+    // LD_LIBRARY_PATH would come first and can name target/<profile>, where an older
+    // `cargo build` may have left a stale copy.
     let out = Command::new(program)
+        .env_remove("LD_LIBRARY_PATH")
         .arg(root().join("weights/nemo.pt"))
         .arg(frames)
         .arg(fit.to_string())

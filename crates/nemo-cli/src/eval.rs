@@ -11,7 +11,7 @@ use nemo_core::headset::{FEATURE_COUNT, HmdFrame, Pose6, hmd_frame_from_body};
 use nemo_core::metrics::{
     Metrics, ReentryJumps, SETTLED_FRAMES, TrackedHandErrors, markdown_table, mean_over_sequences, sequence_metrics,
 };
-use nemo_core::model::{FaultCounts, HmdNemo, Session, body_pose_from_output, is_usable};
+use nemo_core::model::{FaultCounts, HmdNemo, ReentryEasing, Session, body_pose_from_output, is_usable};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 use nemo_core::visibility::{Frustum, Scenario};
 use nemo_fit::refine::{FitMode, FitSettings, Refiner};
@@ -53,6 +53,12 @@ pub struct Args {
     fit: FitMode,
     #[arg(long, value_enum, default_value = "all")]
     subset: Subset,
+    /// Without a fit, ease a returning hand's arm onto the network's output over this many
+    /// frames, as a `Session` does (0: the network's body as it is). A fit eases the arm
+    /// itself and gets the network's body as it is.
+    #[arg(long, default_value_t = nemo_core::model::REENTRY_EASING_FRAMES,
+          value_parser = clap::value_parser!(u32).range(0..=i64::from(nemo_core::model::MAX_REENTRY_EASING_FRAMES)))]
+    reentry_easing: u32,
 }
 
 /// What the headset observed at frame `f` of a prepared clip: the true head and wrists, each
@@ -73,17 +79,20 @@ pub fn tracked(clip: &PreparedClip, scenario: Scenario) -> Vec<[bool; 2]> {
 
 /// Predicted local rotations and world joints of one prepared clip, streamed frame by frame,
 /// and the frames whose network output was not usable (`is_usable`) (the previous body stands in, as a
-/// `Session` does; `nemo eval` reports the count).
+/// `Session` does; `nemo eval` reports the count). Without a fit a returning arm is eased over
+/// `easing_frames` frames, as a `Session` does.
 pub fn predict(
     model: &HmdNemo,
     clip: &PreparedClip,
     scenario: Scenario,
     skeleton: &Skeleton,
     fit: FitMode,
+    easing_frames: u32,
 ) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>, FaultCounts) {
     let mut faults = FaultCounts::default();
     let mut last = nemo_core::model::rest_pose(skeleton);
     let mut session = Session::new(model);
+    let mut easing = ReentryEasing::new(if fit == FitMode::None { easing_frames } else { 0 });
     let mut refiner = Refiner::new(FitSettings { mode: fit, ..FitSettings::default() });
     let mut rotations = Vec::with_capacity(clip.motion.len());
     let mut joints = Vec::with_capacity(clip.motion.len());
@@ -97,9 +106,10 @@ pub fn predict(
             Pose6 { rotation: Quat::from_rotation_y(clip.heading_yaw_rad[f]), position_m: clip.heading_origin_m[f] };
         let network = body_pose_from_output(out, &heading, skeleton, 1.0);
         let network = if is_usable(&network) {
-            network
+            easing.apply(observed, &last, network, skeleton)
         } else {
             faults.bad_outputs += 1;
+            easing.reset();
             last
         };
         let body = if fit == FitMode::None {
@@ -132,7 +142,7 @@ pub fn run(args: &Args) -> Result<()> {
         .progress_with(bar)
         .map(|path| {
             let clip = prepare_clip(path, "clip", &skeleton, &Frustum::default())?;
-            let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit);
+            let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit, args.reentry_easing);
             let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip.motion.poses.iter().map(|p| p.local_rotations).collect();
             let tracked = tracked(&clip, args.scenario);
             Ok((
@@ -164,11 +174,17 @@ pub fn run(args: &Args) -> Result<()> {
         },
         if args.bf16 { ", bf16 weights" } else { "" }
     );
-    let label = if args.fit == FitMode::None { label } else { format!("{label}, fit {}", args.fit) };
+    let label = match (args.fit, args.reentry_easing) {
+        (FitMode::None, 0) => label,
+        (FitMode::None, n) => format!("{label}, re-entry easing {n} frames"),
+        (fit, _) => format!("{label}, fit {fit}"),
+    };
     print!("{}", markdown_table(&[(label, summary)]));
     println!("\n{} clips, {} frames", summary.clips, summary.frames);
     let mut json = serde_json::to_value(summary)?;
     json["fit"] = serde_json::Value::from(args.fit.to_string());
+    let easing_frames = if args.fit == FitMode::None { args.reentry_easing } else { 0 };
+    json["reentry_easing_frames"] = easing_frames.into();
     // Prepared clips carry encoded features, so the headset's fault policy (held heads,
     // restarts) has nothing to do here: only the network's own unusable outputs can occur.
     println!("faults: {faults}");

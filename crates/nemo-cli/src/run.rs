@@ -49,6 +49,10 @@ pub struct Args {
     /// motion controllers, robust once hand tracking loses a hand, as the paper).
     #[arg(long, default_value = "auto")]
     fit: FitMode,
+    /// With `--fit none`: frames over which a returning hand's arm is eased onto the network's
+    /// output (default 5; 0: the network's body as it is). A fit eases the arm itself.
+    #[arg(long)]
+    reentry_easing: Option<u32>,
     /// Write the summary here as JSON: frames, fault counts, and the metrics when the log has
     /// ground truth (`nemo eval`'s keys).
     #[arg(long)]
@@ -193,6 +197,14 @@ pub fn run(args: &Args) -> Result<()> {
     let skeleton = Skeleton::neutral();
     let mut session = RefinedSession::new(&model, args.fit);
     session.session_mut().set_threads(args.threads)?;
+    if let Some(frames) = args.reentry_easing {
+        anyhow::ensure!(
+            args.fit == FitMode::None,
+            "--reentry-easing is the session's easing without a fit; --fit {} eases a returning arm itself",
+            args.fit
+        );
+        session.session_mut().set_reentry_easing(frames)?;
+    }
     let mut digest = Digest::default();
     let mut fit_seconds = Vec::with_capacity(log.frames.len());
     let name = args.log.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "nemo".into());

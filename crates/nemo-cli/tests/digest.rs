@@ -12,7 +12,7 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-fn digest(log: &str, threads: usize, fit: Option<&str>) -> String {
+fn digest(log: &str, threads: usize, fit: Option<&str>, extra: &[&str]) -> String {
     let out = std::env::temp_dir().join(format!("nemo-digest-{}-{log}-{threads}.jsonl", std::process::id()));
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_nemo"));
     cmd.arg("run").arg("--weights").arg(root().join("weights/nemo.pt"));
@@ -21,6 +21,7 @@ fn digest(log: &str, threads: usize, fit: Option<&str>) -> String {
     if let Some(mode) = fit {
         cmd.args(["--fit", mode]);
     }
+    cmd.args(extra);
     let run = cmd.output().unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
     let _ = std::fs::remove_file(&out);
     let stdout = String::from_utf8_lossy(&run.stdout);
@@ -42,16 +43,21 @@ fn has_fit() -> bool {
 #[test]
 fn demo_digests_are_the_recorded_ones_on_1_and_2_threads() {
     let record = root().join("tests/golden/digests.json");
-    let mut modes: Vec<(&str, Option<&str>)> = vec![("f32", None)];
+    let mut modes: Vec<(&str, Option<&str>, &[&str])> = vec![("f32", None, &[])];
     if has_fit() {
-        // The network alone, then the network refined onto the headset (the paper's mode).
-        modes = vec![("f32", Some("none")), ("fit-auto", Some("auto"))];
+        // The network alone (with the session's re-entry easing, and without it: the network's
+        // own bits), then the network refined onto the headset (the paper's mode).
+        modes = vec![
+            ("f32", Some("none"), &[]),
+            ("f32 no-easing", Some("none"), &["--reentry-easing", "0"]),
+            ("fit-auto", Some("auto"), &[]),
+        ];
     }
     let mut got: BTreeMap<String, String> = BTreeMap::new();
     for log in ["walk-ht.nemolog", "walk-mc.nemolog"] {
-        for (name, fit) in &modes {
-            let one = digest(log, 1, *fit);
-            let two = digest(log, 2, *fit);
+        for (name, fit, extra) in &modes {
+            let one = digest(log, 1, *fit, extra);
+            let two = digest(log, 2, *fit, extra);
             assert_eq!(one, two, "{log} {name}: 2 threads give other bits than 1");
             got.insert(format!("{log} {name}"), one);
         }

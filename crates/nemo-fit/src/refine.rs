@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use nemo_core::headset::{EYES_FROM_HEAD_JOINT_M, HmdFrame, Pose6, checked_pose};
-use nemo_core::model::{BodyPose, HmdNemo, Session, SessionBatch, is_finite, rest_pose};
+use nemo_core::model::{BodyPose, HmdNemo, REENTRY_EASING_FRAMES, Session, SessionBatch, is_finite, rest_pose};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 
 use crate::energy::kinematics::{PARAMETER_COUNT, PosedBody, Prediction};
@@ -314,6 +314,17 @@ fn body_pose(body: &PosedBody, network: &BodyPose) -> BodyPose {
     }
 }
 
+/// The session's own re-entry easing under a fit mode: the default without a fit, none with
+/// one (the fit eases a returning arm itself, onto the observation, from the network's body as
+/// it is: its settings were chosen on that).
+/// (`RefinedSession`, `RefinedBatch`, and anything else that puts a `Refiner` after a
+/// `Session` or `SessionBatch`.)
+pub fn session_easing_frames(mode: FitMode) -> u32 {
+    if mode == FitMode::None { REENTRY_EASING_FRAMES } else { 0 }
+}
+
+const EASING_IN_RANGE: &str = "0 and REENTRY_EASING_FRAMES are in the easing's range";
+
 /// A [`Session`] whose every step is refined.
 #[derive(Debug, Clone)]
 pub struct RefinedSession<'m> {
@@ -327,7 +338,9 @@ impl<'m> RefinedSession<'m> {
     }
 
     pub fn with_settings(model: &'m HmdNemo, settings: FitSettings) -> Self {
-        Self { session: Session::new(model), refiner: Refiner::new(settings) }
+        let mut session = Session::new(model);
+        session.set_reentry_easing(session_easing_frames(settings.mode)).expect(EASING_IN_RANGE);
+        Self { session, refiner: Refiner::new(settings) }
     }
 
     /// One 60 Hz frame → the refined body.
@@ -361,6 +374,9 @@ impl<'m> RefinedSession<'m> {
     }
 
     pub fn set_mode(&mut self, mode: FitMode) {
+        if session_easing_frames(mode) != session_easing_frames(self.mode()) {
+            self.session.set_reentry_easing(session_easing_frames(mode)).expect(EASING_IN_RANGE);
+        }
         self.refiner.set_mode(mode);
     }
 
@@ -403,11 +419,9 @@ pub struct RefinedBatch<'m> {
 impl<'m> RefinedBatch<'m> {
     pub fn new(model: &'m HmdNemo, streams: usize, settings: FitSettings) -> Self {
         let refiner = Refiner::new(settings);
-        Self {
-            batch: SessionBatch::new(model, streams),
-            poses: vec![*refiner.pose(); streams],
-            refiners: vec![refiner; streams],
-        }
+        let mut batch = SessionBatch::new(model, streams);
+        batch.set_reentry_easing(session_easing_frames(settings.mode)).expect(EASING_IN_RANGE);
+        Self { batch, poses: vec![*refiner.pose(); streams], refiners: vec![refiner; streams] }
     }
 
     pub fn batch_mut(&mut self) -> &mut SessionBatch<'m> {

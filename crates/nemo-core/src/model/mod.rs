@@ -6,12 +6,14 @@
 mod batch;
 mod engine;
 mod network;
+mod reentry;
 mod session;
 mod signal;
 
 pub use batch::{BatchSizeError, SessionBatch};
 pub use engine::{FaultCounts, MAX_HEAD_STEP_M, MAX_HELD_FRAMES};
 pub use network::{HmdNemo, LoadError, NetworkOutput, Trace};
+pub use reentry::{MAX_REENTRY_EASING_FRAMES, REENTRY_EASING_FRAMES, ReentryEasing};
 pub use session::{
     BodyPose, HEIGHT_ESTIMATE_FRAMES, MAX_STREAM_GAP_S, MAX_THREADS, Session, SettingError, USER_HEIGHT_RANGE_M,
     UserHeight, body_pose_from_output, is_finite, is_usable, rest_pose, run_log,

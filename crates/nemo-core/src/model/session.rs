@@ -5,6 +5,7 @@
 use glam::{Quat, Vec3};
 
 use super::engine::{Engine, FaultCounts};
+use super::reentry::{MAX_REENTRY_EASING_FRAMES, ReentryEasing};
 use super::signal::{SessionSignal, SignalFrame};
 use super::{HmdNemo, NetworkOutput, OUTPUT, Trace};
 use crate::fk::forward_kinematics;
@@ -62,6 +63,8 @@ pub enum SettingError {
     Threads(usize),
     #[error("cannot start a pool of {threads} threads: {source}")]
     Pool { threads: usize, source: rayon::ThreadPoolBuildError },
+    #[error("re-entry easing over {0} frames: must be from 0 (off) to {MAX_REENTRY_EASING_FRAMES}")]
+    ReentryEasing(u32),
     #[error("stream {index} of a batch of {streams}")]
     Stream { index: usize, streams: usize },
     #[error(transparent)]
@@ -81,12 +84,22 @@ impl UserHeight {
 }
 
 /// One avatar's stream: its signal side ([`SessionSignal`]: the fault and time policies,
-/// the encoder) and the network.
+/// the encoder), the network, and the easing of an arm whose hand comes back into view
+/// ([`ReentryEasing`]).
 #[derive(Debug, Clone)]
 pub struct Session<'m> {
     engine: Engine<'m>,
     signal: SessionSignal,
+    easing: ReentryEasing,
     pose: BodyPose,
+}
+
+/// An easing length in range, or the error that names it.
+pub(crate) fn checked_easing(frames: u32) -> Result<ReentryEasing, SettingError> {
+    if frames > MAX_REENTRY_EASING_FRAMES {
+        return Err(SettingError::ReentryEasing(frames));
+    }
+    Ok(ReentryEasing::new(frames))
 }
 
 impl<'m> Session<'m> {
@@ -97,7 +110,21 @@ impl<'m> Session<'m> {
     /// A session on a given kernel path (tests compare paths; engines use `new`).
     pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
         let signal = SessionSignal::new();
-        Self { engine: Engine::new(model, path, 1), pose: rest_pose(signal.skeleton()), signal }
+        Self {
+            engine: Engine::new(model, path, 1),
+            pose: rest_pose(signal.skeleton()),
+            signal,
+            easing: ReentryEasing::default(),
+        }
+    }
+
+    /// Ease an arm onto the network's output over `frames` frames after its hand comes back
+    /// into view ([`super::REENTRY_EASING_FRAMES`] by default; 0: the network's body as it
+    /// is, what a refinement that eases the arm itself wants). More than
+    /// [`MAX_REENTRY_EASING_FRAMES`] is an error and changes nothing.
+    pub fn set_reentry_easing(&mut self, frames: u32) -> Result<(), SettingError> {
+        self.easing = checked_easing(frames)?;
+        Ok(())
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
@@ -138,6 +165,7 @@ impl<'m> Session<'m> {
     pub fn reset(&mut self) {
         self.signal.reset();
         self.engine.state.reset(0);
+        self.easing.reset();
     }
 
     /// One 60 Hz frame of headset data → the body. Faults follow a fixed policy (DESIGN.md,
@@ -168,15 +196,17 @@ impl<'m> Session<'m> {
     fn run(&mut self, signal: &SignalFrame) -> &BodyPose {
         if signal.restart {
             self.engine.state.reset(0);
+            self.easing.reset();
         }
         self.engine.run(&[signal.features], &[signal.observed], None);
         let skeleton = self.signal.skeleton();
         let pose = body_pose_from_output(&self.engine.outputs[0], &signal.heading, skeleton, self.signal.user_scale());
         if is_usable(&pose) {
-            self.pose = pose;
+            self.pose = self.easing.apply(signal.observed, &self.pose, pose, skeleton);
         } else {
             self.signal.restart_after_bad_output();
             self.engine.state.reset(0);
+            self.easing.reset();
         }
         &self.pose
     }
