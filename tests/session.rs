@@ -166,11 +166,10 @@ fn reentry_easing_changes_only_the_frames_after_a_return_and_shrinks_the_jump() 
     let m = model();
     let log = demo("walk-ht.nemolog");
     let mut raw = Session::new(&m);
-    raw.set_reentry_easing(0).unwrap_or_else(|e| panic!("{e}"));
+    raw.set_reentry_easing(nemo_core::model::ReentryEasing::OFF);
     let mut eased = Session::new(&m);
     // A batch eases each stream as its own session does.
     let mut batch = nemo_core::model::SessionBatch::new(&m, 2);
-    assert!(eased.set_reentry_easing(nemo_core::model::MAX_REENTRY_EASING_FRAMES + 1).is_err());
     let seen = |f: &HmdFrame| [f.left_hand.is_some(), f.right_hand.is_some()];
     let arms = [
         [joint::LEFT_SHOULDER, joint::LEFT_ELBOW, joint::LEFT_WRIST],

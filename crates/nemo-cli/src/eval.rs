@@ -79,20 +79,19 @@ pub fn tracked(clip: &PreparedClip, scenario: Scenario) -> Vec<[bool; 2]> {
 
 /// Predicted local rotations and world joints of one prepared clip, streamed frame by frame,
 /// and the frames whose network output was not usable (`is_usable`) (the previous body stands in, as a
-/// `Session` does; `nemo eval` reports the count). Without a fit a returning arm is eased over
-/// `easing_frames` frames, as a `Session` does.
+/// `Session` does; `nemo eval` reports the count). A returning arm is eased by `easing`, as a
+/// `Session` does (the caller passes `ReentryEasing::OFF` with a fit, as `RefinedSession` does).
 pub fn predict(
     model: &HmdNemo,
     clip: &PreparedClip,
     scenario: Scenario,
     skeleton: &Skeleton,
     fit: FitMode,
-    easing_frames: u32,
+    mut easing: ReentryEasing,
 ) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>, FaultCounts) {
     let mut faults = FaultCounts::default();
     let mut last = nemo_core::model::rest_pose(skeleton);
     let mut session = Session::new(model);
-    let mut easing = ReentryEasing::new(if fit == FitMode::None { easing_frames } else { 0 });
     let mut refiner = Refiner::new(FitSettings { mode: fit, ..FitSettings::default() });
     let mut rotations = Vec::with_capacity(clip.motion.len());
     let mut joints = Vec::with_capacity(clip.motion.len());
@@ -129,6 +128,7 @@ pub fn run(args: &Args) -> Result<()> {
     let loaded = HmdNemo::load(&args.weights)?;
     let model = if args.bf16 { loaded.to_bf16() } else { loaded };
     let skeleton = Skeleton::neutral();
+    let easing = if args.fit == FitMode::None { ReentryEasing::new(args.reentry_easing)? } else { ReentryEasing::OFF };
     let mut clips = split_clips(&args.data, &args.split)?;
     if args.subset == Subset::Validation {
         clips.retain(|path| crc32fast::hash(crate::prepare::clip_name(&args.data, path).as_bytes()) % 20 == 0);
@@ -142,7 +142,7 @@ pub fn run(args: &Args) -> Result<()> {
         .progress_with(bar)
         .map(|path| {
             let clip = prepare_clip(path, "clip", &skeleton, &Frustum::default())?;
-            let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit, args.reentry_easing);
+            let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit, easing);
             let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip.motion.poses.iter().map(|p| p.local_rotations).collect();
             let tracked = tracked(&clip, args.scenario);
             Ok((
@@ -183,8 +183,7 @@ pub fn run(args: &Args) -> Result<()> {
     println!("\n{} clips, {} frames", summary.clips, summary.frames);
     let mut json = serde_json::to_value(summary)?;
     json["fit"] = serde_json::Value::from(args.fit.to_string());
-    let easing_frames = if args.fit == FitMode::None { args.reentry_easing } else { 0 };
-    json["reentry_easing_frames"] = easing_frames.into();
+    json["reentry_easing_frames"] = easing.frames().into();
     // Prepared clips carry encoded features, so the headset's fault policy (held heads,
     // restarts) has nothing to do here: only the network's own unusable outputs can occur.
     println!("faults: {faults}");

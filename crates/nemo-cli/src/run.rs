@@ -14,7 +14,7 @@ use nemo_avatar::mannequin::mannequin_glb;
 use nemo_core::dataset::CANONICAL_FPS;
 use nemo_core::log::{TrackingLog, read_log, resample};
 use nemo_core::metrics::{markdown_table, mean_over_sequences, sequence_metrics};
-use nemo_core::model::HmdNemo;
+use nemo_core::model::{HmdNemo, ReentryEasing};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 use nemo_fit::refine::{FitMode, RefinedSession};
 
@@ -203,7 +203,7 @@ pub fn run(args: &Args) -> Result<()> {
             "--reentry-easing is the session's easing without a fit; --fit {} eases a returning arm itself",
             args.fit
         );
-        session.session_mut().set_reentry_easing(frames)?;
+        session.session_mut().set_reentry_easing(ReentryEasing::new(frames)?);
     }
     let mut digest = Digest::default();
     let mut fit_seconds = Vec::with_capacity(log.frames.len());

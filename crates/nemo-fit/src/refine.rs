@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use nemo_core::headset::{EYES_FROM_HEAD_JOINT_M, HmdFrame, Pose6, checked_pose};
-use nemo_core::model::{BodyPose, HmdNemo, REENTRY_EASING_FRAMES, Session, SessionBatch, is_finite, rest_pose};
+use nemo_core::model::{BodyPose, HmdNemo, ReentryEasing, Session, SessionBatch, is_finite, rest_pose};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 
 use crate::energy::kinematics::{PARAMETER_COUNT, PosedBody, Prediction};
@@ -319,11 +319,9 @@ fn body_pose(body: &PosedBody, network: &BodyPose) -> BodyPose {
 /// it is: its settings were chosen on that).
 /// (`RefinedSession`, `RefinedBatch`, and anything else that puts a `Refiner` after a
 /// `Session` or `SessionBatch`.)
-pub fn session_easing_frames(mode: FitMode) -> u32 {
-    if mode == FitMode::None { REENTRY_EASING_FRAMES } else { 0 }
+pub fn session_easing(mode: FitMode) -> ReentryEasing {
+    if mode == FitMode::None { ReentryEasing::default() } else { ReentryEasing::OFF }
 }
-
-const EASING_IN_RANGE: &str = "0 and REENTRY_EASING_FRAMES are in the easing's range";
 
 /// A [`Session`] whose every step is refined.
 #[derive(Debug, Clone)]
@@ -339,7 +337,7 @@ impl<'m> RefinedSession<'m> {
 
     pub fn with_settings(model: &'m HmdNemo, settings: FitSettings) -> Self {
         let mut session = Session::new(model);
-        session.set_reentry_easing(session_easing_frames(settings.mode)).expect(EASING_IN_RANGE);
+        session.set_reentry_easing(session_easing(settings.mode));
         Self { session, refiner: Refiner::new(settings) }
     }
 
@@ -374,8 +372,8 @@ impl<'m> RefinedSession<'m> {
     }
 
     pub fn set_mode(&mut self, mode: FitMode) {
-        if session_easing_frames(mode) != session_easing_frames(self.mode()) {
-            self.session.set_reentry_easing(session_easing_frames(mode)).expect(EASING_IN_RANGE);
+        if session_easing(mode).frames() != session_easing(self.mode()).frames() {
+            self.session.set_reentry_easing(session_easing(mode));
         }
         self.refiner.set_mode(mode);
     }
@@ -420,7 +418,7 @@ impl<'m> RefinedBatch<'m> {
     pub fn new(model: &'m HmdNemo, streams: usize, settings: FitSettings) -> Self {
         let refiner = Refiner::new(settings);
         let mut batch = SessionBatch::new(model, streams);
-        batch.set_reentry_easing(session_easing_frames(settings.mode)).expect(EASING_IN_RANGE);
+        batch.set_reentry_easing(session_easing(settings.mode));
         Self { batch, poses: vec![*refiner.pose(); streams], refiners: vec![refiner; streams] }
     }
 

@@ -6,9 +6,7 @@ use glam::{Quat, Vec3};
 
 use super::engine::{Engine, Stream, thread_pool};
 use super::reentry::ReentryEasing;
-use super::session::{
-    BodyPose, MAX_THREADS, SettingError, UserHeight, body_pose_from_output, checked_easing, is_usable, rest_pose,
-};
+use super::session::{BodyPose, MAX_THREADS, SettingError, UserHeight, body_pose_from_output, is_usable, rest_pose};
 use super::{HmdNemo, NetworkOutput};
 use crate::headset::{HmdFrame, Pose6};
 use crate::skeleton::Skeleton;
@@ -102,10 +100,8 @@ impl<'m> SessionBatch<'m> {
     }
 
     /// Every stream's re-entry easing, as [`super::Session::set_reentry_easing`].
-    pub fn set_reentry_easing(&mut self, frames: u32) -> Result<(), SettingError> {
-        let easing = checked_easing(frames)?;
+    pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
         self.easings.iter_mut().for_each(|e| *e = easing);
-        Ok(())
     }
 
     /// The skeleton stream `i`'s body is posed on (NeMo-22 scaled to its user), `None` when

@@ -16,7 +16,7 @@
 
 use glam::Quat;
 
-use super::session::BodyPose;
+use super::session::{BodyPose, SettingError};
 use crate::fk::forward_kinematics;
 use crate::skeleton::{Skeleton, joint};
 
@@ -43,16 +43,23 @@ pub struct ReentryEasing {
 }
 
 impl Default for ReentryEasing {
+    /// Over [`REENTRY_EASING_FRAMES`] frames.
     fn default() -> Self {
-        Self::new(REENTRY_EASING_FRAMES)
+        Self { frames: REENTRY_EASING_FRAMES, seen_for: [u32::MAX; 2] }
     }
 }
 
 impl ReentryEasing {
-    /// Easing over `frames` frames (0: the network's body as it is). Callers check the range
-    /// against [`MAX_REENTRY_EASING_FRAMES`].
-    pub fn new(frames: u32) -> Self {
-        Self { frames, seen_for: [u32::MAX; 2] }
+    /// No easing: the network's body as it is.
+    pub const OFF: Self = Self { frames: 0, seen_for: [u32::MAX; 2] };
+
+    /// Easing over `frames` frames (0: off); more than [`MAX_REENTRY_EASING_FRAMES`] is an
+    /// error.
+    pub fn new(frames: u32) -> Result<Self, SettingError> {
+        if frames > MAX_REENTRY_EASING_FRAMES {
+            return Err(SettingError::ReentryEasing(frames));
+        }
+        Ok(Self { frames, seen_for: [u32::MAX; 2] })
     }
 
     pub fn frames(&self) -> u32 {
@@ -105,7 +112,6 @@ fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
 mod tests {
     use super::*;
     use crate::model::session::rest_pose;
-    use crate::skeleton::JOINT_COUNT;
 
     fn body_with_left_shoulder(angle_rad: f32, skeleton: &Skeleton) -> BodyPose {
         let mut pose = rest_pose(skeleton);
@@ -120,7 +126,7 @@ mod tests {
     #[test]
     fn a_returning_arm_is_spread_over_the_easing_then_released() {
         let skeleton = Skeleton::neutral();
-        let mut easing = ReentryEasing::new(3);
+        let mut easing = ReentryEasing::new(3).unwrap_or_else(|e| panic!("{e}"));
         let start = body_with_left_shoulder(0.0, &skeleton);
         let target = body_with_left_shoulder(0.8, &skeleton);
         // Seen from the start: not a return.
@@ -149,15 +155,16 @@ mod tests {
         let skeleton = Skeleton::neutral();
         let start = body_with_left_shoulder(0.0, &skeleton);
         let target = body_with_left_shoulder(1.0, &skeleton);
-        let mut easing = ReentryEasing::new(4);
+        let mut easing = ReentryEasing::new(4).unwrap_or_else(|e| panic!("{e}"));
         easing.apply([false, false], &start, start, &skeleton);
         let eased = easing.apply([true, false], &start, target, &skeleton);
         let posed = forward_kinematics(&skeleton, &eased.local_rotations, eased.root_m);
-        for j in 0..JOINT_COUNT {
-            assert_eq!(eased.joints_m[j], posed[j].position_m, "joint {j}");
+        for (j, (eased, posed)) in eased.joints_m.iter().zip(&posed).enumerate() {
+            assert_eq!(*eased, posed.position_m, "joint {j}");
         }
         assert_ne!(eased.joints_m[joint::LEFT_WRIST], target.joints_m[joint::LEFT_WRIST]);
-        let mut off = ReentryEasing::new(0);
+        assert!(ReentryEasing::new(MAX_REENTRY_EASING_FRAMES + 1).is_err());
+        let mut off = ReentryEasing::OFF;
         off.apply([false, false], &start, start, &skeleton);
         assert_eq!(off.apply([true, true], &start, target, &skeleton), target);
     }

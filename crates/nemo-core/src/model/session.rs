@@ -94,14 +94,6 @@ pub struct Session<'m> {
     pose: BodyPose,
 }
 
-/// An easing length in range, or the error that names it.
-pub(crate) fn checked_easing(frames: u32) -> Result<ReentryEasing, SettingError> {
-    if frames > MAX_REENTRY_EASING_FRAMES {
-        return Err(SettingError::ReentryEasing(frames));
-    }
-    Ok(ReentryEasing::new(frames))
-}
-
 impl<'m> Session<'m> {
     pub fn new(model: &'m HmdNemo) -> Self {
         Self::with_path(model, Path::detect())
@@ -118,13 +110,12 @@ impl<'m> Session<'m> {
         }
     }
 
-    /// Ease an arm onto the network's output over `frames` frames after its hand comes back
-    /// into view ([`super::REENTRY_EASING_FRAMES`] by default; 0: the network's body as it
-    /// is, what a refinement that eases the arm itself wants). More than
-    /// [`MAX_REENTRY_EASING_FRAMES`] is an error and changes nothing.
-    pub fn set_reentry_easing(&mut self, frames: u32) -> Result<(), SettingError> {
-        self.easing = checked_easing(frames)?;
-        Ok(())
+    /// How an arm is eased onto the network's output after its hand comes back into view
+    /// (`ReentryEasing::default()`, over [`super::REENTRY_EASING_FRAMES`] frames, unless set;
+    /// `ReentryEasing::OFF`: the network's body as it is, what a refinement that eases the arm
+    /// itself wants). A return under way is forgotten.
+    pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
+        self.easing = easing;
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
