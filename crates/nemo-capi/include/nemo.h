@@ -131,6 +131,14 @@ void nemo_session_free(struct NemoSession *session);
 // `session` is null or a live session not used by another thread during the call.
 enum NemoStatus nemo_session_set_user_height(struct NemoSession *session, float height_m);
 
+// Without a fit (`NEMO_FIT_NONE`), ease a returning hand's arm onto the network's output over
+// `frames` frames (5 by default; 0: the network's body as it is; at most 120). A fit eases the
+// arm itself: the setting applies whenever the fit is none.
+//
+// # Safety
+// `session` is null or a live session not used by another thread during the call.
+enum NemoStatus nemo_session_set_reentry_easing(struct NemoSession *session, uint32_t frames);
+
 // Change how the body is refined (a `NemoFit` value; takes effect at the next step).
 //
 // # Safety

@@ -21,7 +21,7 @@ use std::sync::Arc;
 
 use glam::{Quat, Vec3};
 use nemo_core::headset::{HmdFrame, Pose6};
-use nemo_core::model::{HmdNemo, UserHeight};
+use nemo_core::model::{HmdNemo, ReentryEasing, UserHeight};
 use nemo_fit::refine::{FitMode, RefinedSession};
 
 /// The ABI's version: bumped whenever a struct or a signature changes.
@@ -285,6 +285,29 @@ pub unsafe extern "C" fn nemo_session_set_user_height(session: *mut NemoSession,
         let height = if height_m == 0.0 { UserHeight::Estimate } else { UserHeight::Given(height_m) };
         match s.session.session_mut().set_user_height(height) {
             Ok(()) => NemoStatus::Ok,
+            Err(e) => fail(NemoStatus::Setting, e.to_string()),
+        }
+    })
+}
+
+/// Without a fit (`NEMO_FIT_NONE`), ease a returning hand's arm onto the network's output over
+/// `frames` frames (5 by default; 0: the network's body as it is; at most 120). A fit eases the
+/// arm itself: the setting applies whenever the fit is none.
+///
+/// # Safety
+/// `session` is null or a live session not used by another thread during the call.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn nemo_session_set_reentry_easing(session: *mut NemoSession, frames: u32) -> NemoStatus {
+    guard(|| {
+        // SAFETY: null or live and unshared by the contract.
+        let Some(s) = (unsafe { session.as_mut() }) else {
+            return fail(NemoStatus::NullPointer, "nemo_session_set_reentry_easing: session is null");
+        };
+        match ReentryEasing::new(frames) {
+            Ok(easing) => {
+                s.session.set_reentry_easing(easing);
+                NemoStatus::Ok
+            }
             Err(e) => fail(NemoStatus::Setting, e.to_string()),
         }
     })

@@ -59,7 +59,7 @@ fn golden() -> BTreeMap<String, String> {
     serde_json::from_value(v["fnv1a64"].clone()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn replay(program: &Path, frames: &Path, fit: u32) -> String {
+fn replay(program: &Path, frames: &Path, fit: u32, easing: Option<u32>) -> String {
     // The program finds the library by its rpath (this test's deps folder). cargo's
     // LD_LIBRARY_PATH would come first and can name target/<profile>, where an older
     // `cargo build` may have left a stale copy.
@@ -68,11 +68,12 @@ fn replay(program: &Path, frames: &Path, fit: u32) -> String {
         .arg(root().join("weights/nemo.pt"))
         .arg(frames)
         .arg(fit.to_string())
+        .args(easing.map(|e| e.to_string()))
         .output()
         .unwrap_or_else(|e| panic!("{e}"));
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "{}: {stdout}\n{}", program.display(), String::from_utf8_lossy(&out.stderr));
-    assert_eq!(stdout.matches("refused as expected").count(), 6, "{stdout}");
+    assert_eq!(stdout.matches("refused as expected").count(), 7, "{stdout}");
     stdout
         .lines()
         .find_map(|l| l.strip_prefix("digest: "))
@@ -88,8 +89,17 @@ fn a_c_program_reproduces_nemo_runs_digests_and_is_clean_under_asan() {
     compile(&program, &[]);
     for (log, scenario) in [("walk-ht.nemolog", "ht"), ("walk-mc.nemolog", "mc")] {
         let frames = frames_file(log);
-        assert_eq!(replay(&program, &frames, 0), golden[&format!("{log} f32")], "{log} {scenario}, fit none");
-        assert_eq!(replay(&program, &frames, 3), golden[&format!("{log} fit-auto")], "{log} {scenario}, fit auto");
+        assert_eq!(replay(&program, &frames, 0, None), golden[&format!("{log} f32")], "{log} {scenario}, fit none");
+        assert_eq!(
+            replay(&program, &frames, 0, Some(0)),
+            golden[&format!("{log} f32 no-easing")],
+            "{log} {scenario}, fit none, no re-entry easing"
+        );
+        assert_eq!(
+            replay(&program, &frames, 3, None),
+            golden[&format!("{log} fit-auto")],
+            "{log} {scenario}, fit auto"
+        );
         let _ = std::fs::remove_file(frames);
     }
     // AddressSanitizer on the C side (the Rust library is not instrumented): out-of-bounds
@@ -97,7 +107,7 @@ fn a_c_program_reproduces_nemo_runs_digests_and_is_clean_under_asan() {
     let asan = std::env::temp_dir().join(format!("nemo-capi-replay-asan-{}", std::process::id()));
     compile(&asan, &["-fsanitize=address", "-fno-omit-frame-pointer", "-g"]);
     let frames = frames_file("walk-ht.nemolog");
-    assert_eq!(replay(&asan, &frames, 3), golden["walk-ht.nemolog fit-auto"], "under ASan");
+    assert_eq!(replay(&asan, &frames, 3, None), golden["walk-ht.nemolog fit-auto"], "under ASan");
     let _ = std::fs::remove_file(frames);
     let _ = std::fs::remove_file(program);
     let _ = std::fs::remove_file(asan);

@@ -203,7 +203,7 @@ pub fn run(args: &Args) -> Result<()> {
             "--reentry-easing is the session's easing without a fit; --fit {} eases a returning arm itself",
             args.fit
         );
-        session.session_mut().set_reentry_easing(ReentryEasing::new(frames)?);
+        session.set_reentry_easing(ReentryEasing::new(frames)?);
     }
     let mut digest = Digest::default();
     let mut fit_seconds = Vec::with_capacity(log.frames.len());

@@ -328,6 +328,8 @@ pub fn session_easing(mode: FitMode) -> ReentryEasing {
 pub struct RefinedSession<'m> {
     session: Session<'m>,
     refiner: Refiner,
+    /// The session's re-entry easing while the mode is `FitMode::None`.
+    easing_without_fit: ReentryEasing,
 }
 
 impl<'m> RefinedSession<'m> {
@@ -338,7 +340,16 @@ impl<'m> RefinedSession<'m> {
     pub fn with_settings(model: &'m HmdNemo, settings: FitSettings) -> Self {
         let mut session = Session::new(model);
         session.set_reentry_easing(session_easing(settings.mode));
-        Self { session, refiner: Refiner::new(settings) }
+        Self { session, refiner: Refiner::new(settings), easing_without_fit: ReentryEasing::default() }
+    }
+
+    /// The re-entry easing the session uses while the mode is `FitMode::None` (the default's
+    /// unless set; a fit eases the arm itself, so with one the session never eases).
+    pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
+        self.easing_without_fit = easing;
+        if self.mode() == FitMode::None {
+            self.session.set_reentry_easing(easing);
+        }
     }
 
     /// One 60 Hz frame → the refined body.
@@ -372,8 +383,9 @@ impl<'m> RefinedSession<'m> {
     }
 
     pub fn set_mode(&mut self, mode: FitMode) {
-        if session_easing(mode).frames() != session_easing(self.mode()).frames() {
-            self.session.set_reentry_easing(session_easing(mode));
+        if (mode == FitMode::None) != (self.mode() == FitMode::None) {
+            let easing = if mode == FitMode::None { self.easing_without_fit } else { ReentryEasing::OFF };
+            self.session.set_reentry_easing(easing);
         }
         self.refiner.set_mode(mode);
     }
