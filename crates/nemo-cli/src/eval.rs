@@ -56,8 +56,7 @@ pub struct Args {
     /// Without a fit, ease a returning hand's arm onto the network's output over this many
     /// frames, as a `Session` does (0: the network's body as it is). A fit eases the arm
     /// itself and gets the network's body as it is.
-    #[arg(long, default_value_t = nemo_core::model::REENTRY_EASING_FRAMES,
-          value_parser = clap::value_parser!(u32).range(0..=i64::from(nemo_core::model::MAX_REENTRY_EASING_FRAMES)))]
+    #[arg(long, default_value_t = nemo_core::model::REENTRY_EASING_FRAMES)]
     reentry_easing: u32,
 }
 
@@ -125,10 +124,11 @@ pub fn predict(
 
 pub fn run(args: &Args) -> Result<()> {
     rayon::ThreadPoolBuilder::new().num_threads(args.threads).build_global().ok();
+    // The easing's range is checked (by `ReentryEasing::new`) before the weights are read.
+    let easing = if args.fit == FitMode::None { ReentryEasing::new(args.reentry_easing)? } else { ReentryEasing::OFF };
     let loaded = HmdNemo::load(&args.weights)?;
     let model = if args.bf16 { loaded.to_bf16() } else { loaded };
     let skeleton = Skeleton::neutral();
-    let easing = if args.fit == FitMode::None { ReentryEasing::new(args.reentry_easing)? } else { ReentryEasing::OFF };
     let mut clips = split_clips(&args.data, &args.split)?;
     if args.subset == Subset::Validation {
         clips.retain(|path| crc32fast::hash(crate::prepare::clip_name(&args.data, path).as_bytes()) % 20 == 0);
@@ -174,7 +174,7 @@ pub fn run(args: &Args) -> Result<()> {
         },
         if args.bf16 { ", bf16 weights" } else { "" }
     );
-    let label = match (args.fit, args.reentry_easing) {
+    let label = match (args.fit, easing.frames()) {
         (FitMode::None, 0) => label,
         (FitMode::None, n) => format!("{label}, re-entry easing {n} frames"),
         (fit, _) => format!("{label}, fit {fit}"),

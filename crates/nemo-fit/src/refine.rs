@@ -320,7 +320,12 @@ fn body_pose(body: &PosedBody, network: &BodyPose) -> BodyPose {
 /// (`RefinedSession`, `RefinedBatch`, and anything else that puts a `Refiner` after a
 /// `Session` or `SessionBatch`.)
 pub fn session_easing(mode: FitMode) -> ReentryEasing {
-    if mode == FitMode::None { ReentryEasing::default() } else { ReentryEasing::OFF }
+    easing_under(mode, ReentryEasing::default())
+}
+
+/// `without_fit` under `FitMode::None`, none under a fit.
+fn easing_under(mode: FitMode, without_fit: ReentryEasing) -> ReentryEasing {
+    if mode == FitMode::None { without_fit } else { ReentryEasing::OFF }
 }
 
 /// A [`Session`] whose every step is refined.
@@ -347,9 +352,7 @@ impl<'m> RefinedSession<'m> {
     /// unless set; a fit eases the arm itself, so with one the session never eases).
     pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
         self.easing_without_fit = easing;
-        if self.mode() == FitMode::None {
-            self.session.set_reentry_easing(easing);
-        }
+        self.session.set_reentry_easing(easing_under(self.mode(), easing));
     }
 
     /// One 60 Hz frame → the refined body.
@@ -384,8 +387,7 @@ impl<'m> RefinedSession<'m> {
 
     pub fn set_mode(&mut self, mode: FitMode) {
         if (mode == FitMode::None) != (self.mode() == FitMode::None) {
-            let easing = if mode == FitMode::None { self.easing_without_fit } else { ReentryEasing::OFF };
-            self.session.set_reentry_easing(easing);
+            self.session.set_reentry_easing(easing_under(mode, self.easing_without_fit));
         }
         self.refiner.set_mode(mode);
     }

@@ -42,7 +42,6 @@ pub struct SessionBatch<'m> {
     observed: Vec<[bool; 2]>,
     headings: Vec<Pose6>,
     outputs: Vec<NetworkOutput>,
-    easings: Vec<ReentryEasing>,
     poses: Vec<BodyPose>,
 }
 
@@ -64,7 +63,6 @@ impl<'m> SessionBatch<'m> {
             observed: vec![[false; 2]; streams],
             headings: vec![Pose6 { rotation: Quat::IDENTITY, position_m: Vec3::ZERO }; streams],
             outputs: vec![NetworkOutput::default(); streams],
-            easings: vec![ReentryEasing::default(); streams],
         }
     }
 
@@ -101,7 +99,7 @@ impl<'m> SessionBatch<'m> {
 
     /// Every stream's re-entry easing, as [`super::Session::set_reentry_easing`].
     pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
-        self.easings.iter_mut().for_each(|e| *e = easing);
+        self.streams.iter_mut().for_each(|s| s.easing = easing);
     }
 
     /// The skeleton stream `i`'s body is posed on (NeMo-22 scaled to its user), `None` when
@@ -132,7 +130,6 @@ impl<'m> SessionBatch<'m> {
     pub fn reset(&mut self, i: usize) {
         if let Some(s) = self.streams.get_mut(i) {
             s.reset();
-            self.easings[i].reset();
             let chunk = self.chunk();
             self.parts[i / chunk].state.reset(i % chunk);
         }
@@ -141,7 +138,7 @@ impl<'m> SessionBatch<'m> {
     /// One 60 Hz frame of every stream, `frames[i]` for stream i → every body.
     pub fn step(&mut self, frames: &[HmdFrame]) -> Result<&[BodyPose], BatchSizeError> {
         self.check(frames.len())?;
-        let Self { parts, pool, streams, encoded, observed, headings, outputs, easings, poses, .. } = self;
+        let Self { parts, pool, streams, encoded, observed, headings, outputs, poses, .. } = self;
         // Each stream's signal side (encoding its frame, then FK of its body) is its own: with
         // a pool the streams are spread over it like the network's parts, else run in order.
         let encode = |((stream, frame), ((encoded, observed), heading)): (
@@ -154,18 +151,15 @@ impl<'m> SessionBatch<'m> {
             stream.restart_pending |= s.restart;
             (*encoded, *observed, *heading) = (s.features, s.observed, s.heading);
         };
-        type PoseJob<'a> = (
-            ((&'a mut BodyPose, &'a NetworkOutput), &'a Pose6),
-            ((&'a mut Stream, &'a mut ReentryEasing), &'a [bool; 2]),
-        );
-        let pose = |(((pose, out), heading), ((stream, easing), observed)): PoseJob| {
+        type PoseJob<'a> = (((&'a mut BodyPose, &'a NetworkOutput), &'a Pose6), (&'a mut Stream, &'a [bool; 2]));
+        let pose = |(((pose, out), heading), (stream, observed)): PoseJob| {
             // Never a NaN body: an unusable output keeps the stream's previous body.
             let body = body_pose_from_output(out, heading, &stream.skeleton, stream.scale);
             if is_usable(&body) {
-                *pose = easing.apply(*observed, pose, body, &stream.skeleton);
+                *pose = stream.easing.apply(*observed, pose, body, &stream.skeleton);
             } else {
                 stream.faults.bad_outputs += 1;
-                easing.reset();
+                stream.easing.reset();
             }
         };
         let chunk = chunk_of(parts);
@@ -180,14 +174,14 @@ impl<'m> SessionBatch<'m> {
                         .with_min_len(STREAM_TASK)
                         .for_each(encode)
                 });
-                restart_states(parts, streams, easings, chunk);
+                restart_states(parts, streams, chunk);
                 run(parts, Some(pool), chunk, encoded, observed, outputs);
                 pool.install(|| {
                     poses
                         .par_iter_mut()
                         .zip(&*outputs)
                         .zip(&*headings)
-                        .zip(streams.par_iter_mut().zip(easings.par_iter_mut()).zip(&*observed))
+                        .zip(streams.par_iter_mut().zip(&*observed))
                         .with_min_len(STREAM_TASK)
                         .for_each(pose)
                 });
@@ -198,14 +192,9 @@ impl<'m> SessionBatch<'m> {
                     .zip(frames)
                     .zip(encoded.iter_mut().zip(observed.iter_mut()).zip(headings.iter_mut()))
                     .for_each(encode);
-                restart_states(parts, streams, easings, chunk);
+                restart_states(parts, streams, chunk);
                 run(parts, None, chunk, encoded, observed, outputs);
-                poses
-                    .iter_mut()
-                    .zip(&*outputs)
-                    .zip(&*headings)
-                    .zip(streams.iter_mut().zip(easings.iter_mut()).zip(&*observed))
-                    .for_each(pose);
+                poses.iter_mut().zip(&*outputs).zip(&*headings).zip(streams.iter_mut().zip(&*observed)).for_each(pose);
             }
         }
         Ok(poses)
@@ -235,13 +224,12 @@ impl<'m> SessionBatch<'m> {
 
 /// Streams per part: every part but the last holds this many.
 /// The network state of every stream whose signal side restarted this frame starts afresh.
-fn restart_states(parts: &mut [Engine], streams: &mut [Stream], easings: &mut [ReentryEasing], chunk: usize) {
-    for (i, (s, easing)) in streams.iter_mut().zip(easings).enumerate() {
+fn restart_states(parts: &mut [Engine], streams: &mut [Stream], chunk: usize) {
+    for (i, s) in streams.iter_mut().enumerate() {
         if std::mem::take(&mut s.restart_pending)
             && let Some(part) = parts.get_mut(i / chunk)
         {
             part.state.reset(i % chunk);
-            easing.reset();
         }
     }
 }

@@ -84,13 +84,11 @@ impl UserHeight {
 }
 
 /// One avatar's stream: its signal side ([`SessionSignal`]: the fault and time policies,
-/// the encoder), the network, and the easing of an arm whose hand comes back into view
-/// ([`ReentryEasing`]).
+/// the encoder, the easing of an arm whose hand comes back into view) and the network.
 #[derive(Debug, Clone)]
 pub struct Session<'m> {
     engine: Engine<'m>,
     signal: SessionSignal,
-    easing: ReentryEasing,
     pose: BodyPose,
 }
 
@@ -102,12 +100,7 @@ impl<'m> Session<'m> {
     /// A session on a given kernel path (tests compare paths; engines use `new`).
     pub fn with_path(model: &'m HmdNemo, path: Path) -> Self {
         let signal = SessionSignal::new();
-        Self {
-            engine: Engine::new(model, path, 1),
-            pose: rest_pose(signal.skeleton()),
-            signal,
-            easing: ReentryEasing::default(),
-        }
+        Self { engine: Engine::new(model, path, 1), pose: rest_pose(signal.skeleton()), signal }
     }
 
     /// How an arm is eased onto the network's output after its hand comes back into view
@@ -115,7 +108,7 @@ impl<'m> Session<'m> {
     /// `ReentryEasing::OFF`: the network's body as it is, what a refinement that eases the arm
     /// itself wants). A return under way is forgotten.
     pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
-        self.easing = easing;
+        self.signal.stream.easing = easing;
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
@@ -156,7 +149,6 @@ impl<'m> Session<'m> {
     pub fn reset(&mut self) {
         self.signal.reset();
         self.engine.state.reset(0);
-        self.easing.reset();
     }
 
     /// One 60 Hz frame of headset data → the body. Faults follow a fixed policy (DESIGN.md,
@@ -187,17 +179,15 @@ impl<'m> Session<'m> {
     fn run(&mut self, signal: &SignalFrame) -> &BodyPose {
         if signal.restart {
             self.engine.state.reset(0);
-            self.easing.reset();
         }
         self.engine.run(&[signal.features], &[signal.observed], None);
-        let skeleton = self.signal.skeleton();
-        let pose = body_pose_from_output(&self.engine.outputs[0], &signal.heading, skeleton, self.signal.user_scale());
+        let stream = &mut self.signal.stream;
+        let pose = body_pose_from_output(&self.engine.outputs[0], &signal.heading, &stream.skeleton, stream.scale);
         if is_usable(&pose) {
-            self.pose = self.easing.apply(signal.observed, &self.pose, pose, skeleton);
+            self.pose = stream.easing.apply(signal.observed, &self.pose, pose, &stream.skeleton);
         } else {
             self.signal.restart_after_bad_output();
             self.engine.state.reset(0);
-            self.easing.reset();
         }
         &self.pose
     }
