@@ -4,10 +4,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 shared=${NEMO_SHARED:-../shared}
+source scripts/disk.sh
+# A fresh Python environment: PyTorch from PyPI with its CUDA libraries, 6.4 GB installed and
+# 8.5 GB while pip unpacks; the release build of the CLI and the C ABI, under 1 GB.
+[[ -x .venv/bin/python ]] || need_disk 10 "the Python environment (PyTorch with its CUDA libraries)"
+[[ -x target/release/nemo ]] || need_disk 1 "the release build"
 bash "$shared/data/unpack.sh" .cache
 if [[ ! -x .venv/bin/python ]] || ! .venv/bin/python -c "import torch, safetensors, numpy, tqdm, matplotlib, pytest, pythonosc" 2>/dev/null; then
   python3 -m venv .venv
-  .venv/bin/pip install --quiet --disable-pip-version-check -e "python[test]"
+  .venv/bin/pip install --quiet --no-cache-dir --disable-pip-version-check -e "python[test]"
 fi
 # The viewer renders offscreen on Mesa's software Vulkan (lavapipe) where there is no GPU; CI
 # runs as root on a clean Debian machine, so install it there once (skipped when present).

@@ -3,6 +3,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+source scripts/disk.sh
+# Every test binary of the workspace (target/ grows to 2.8 GB) and nemo-bevy's own target/ (0.9 GB).
+[[ -d crates/nemo-bevy/target/release ]] || need_disk 4 "the test builds (the workspace's and nemo-bevy's)"
 if cargo fmt --version >/dev/null 2>&1; then
   echo "== cargo fmt --check =="
   cargo fmt --all --check

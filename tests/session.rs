@@ -166,10 +166,13 @@ fn reentry_easing_changes_only_the_frames_after_a_return_and_shrinks_the_jump() 
     let m = model();
     let log = demo("walk-ht.nemolog");
     let mut raw = Session::new(&m);
-    raw.set_reentry_easing(nemo_core::model::ReentryEasing::OFF);
+    raw.set_shown_body(nemo_core::model::ShownBody::NETWORK);
+    // The easing alone (smoothing has a test of its own below).
     let mut eased = Session::new(&m);
+    eased.set_output_smoothing(nemo_core::model::OutputSmoothing::OFF);
     // A batch eases each stream as its own session does.
     let mut batch = nemo_core::model::SessionBatch::new(&m, 2);
+    batch.set_output_smoothing(nemo_core::model::OutputSmoothing::OFF);
     let seen = |f: &HmdFrame| [f.left_hand.is_some(), f.right_hand.is_some()];
     let arms = [
         [joint::LEFT_SHOULDER, joint::LEFT_ELBOW, joint::LEFT_WRIST],
@@ -210,4 +213,46 @@ fn reentry_easing_changes_only_the_frames_after_a_return_and_shrinks_the_jump() 
         100.0 * eased_jump_m / returns as f32,
         100.0 * raw_jump_m / returns as f32
     );
+}
+
+/// A session smooths the network's body and nothing else: on the HT demo its every body is the
+/// network's own bodies passed through `ShownBody::default()` outside the session (so the
+/// network's state never sees the smoothing), a batch gives each stream the same bits, and the
+/// joints' mean third difference (what the jitter metric averages) is smaller than the
+/// network's by at least a tenth.
+#[test]
+fn output_smoothing_filters_the_shown_body_only_and_lowers_the_jerk() {
+    use nemo_core::model::{SessionBatch, ShownBody};
+    let m = model();
+    let log = demo("walk-ht.nemolog");
+    let mut raw = Session::new(&m);
+    raw.set_shown_body(ShownBody::NETWORK);
+    let mut shown = Session::new(&m);
+    let mut batch = SessionBatch::new(&m, 2);
+    let mut outside = ShownBody::default();
+    let (mut raw_bodies, mut shown_bodies) = (Vec::new(), Vec::new());
+    let mut previous = *shown.pose();
+    for (k, frame) in log.frames.iter().enumerate() {
+        let (r, s) = (*raw.step(&frame.hmd), *shown.step(&frame.hmd));
+        let observed = [frame.hmd.left_hand.is_some(), frame.hmd.right_hand.is_some()];
+        let want = outside.apply(observed, &previous, r, raw.skeleton());
+        assert_eq!(s, want, "frame {k}: the session's body is not its network's, smoothed and eased");
+        let bodies = batch.step(&[frame.hmd, frame.hmd]).unwrap_or_else(|err| panic!("{err}"));
+        assert!(bodies[0] == s && bodies[1] == s, "frame {k}: the batch's body is not the session's");
+        previous = s;
+        raw_bodies.push(r);
+        shown_bodies.push(s);
+    }
+    let jerk = |bodies: &[BodyPose]| {
+        let mut sum = 0.0f64;
+        for t in 3..bodies.len() {
+            for j in 0..bodies[t].joints_m.len() {
+                let p = |k: usize| bodies[k].joints_m[j].as_dvec3();
+                sum += (p(t) - 3.0 * p(t - 1) + 3.0 * p(t - 2) - p(t - 3)).length();
+            }
+        }
+        sum
+    };
+    let (raw_jerk, shown_jerk) = (jerk(&raw_bodies), jerk(&shown_bodies));
+    assert!(shown_jerk < 0.9 * raw_jerk, "mean third difference: shown {shown_jerk:.4}, network {raw_jerk:.4}");
 }

@@ -21,10 +21,8 @@
 #   bash weights/training/ablation-dropout.sh 0.25 avatarposer
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-mkdir -p runs
-for m in nemo avatarposer; do
-  [[ -f runs/v4-$m.pt ]] || git show 14a00cb:weights/$m.pt > runs/v4-$m.pt
-done
+source weights/training/common.sh
+start_weights 14a00cb v4
 p=${1:?drop-out probability: 0, 0.25 or 0.5}
 model=nemo terms=(--jerk-weight 0.002 --reentry-weight 0.5) out=runs/ablation-dropout-$p
 case ${2:-} in

@@ -12,10 +12,8 @@
 # a float32 step of 256 windows takes about 14 s there. Resumable: re-run to continue.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-mkdir -p runs
-for m in nemo avatarposer; do
-  [[ -f runs/v4-$m.pt ]] || git show 14a00cb:weights/$m.pt > runs/v4-$m.pt
-done
+source weights/training/common.sh
+start_weights 14a00cb v4
 export PYTHONPATH=python
 train() { .venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --steps 300 --lr 3e-4 --seed 5 --bf16 off \
   --mirror 0.5 --hand-dropout 0.25 --threads 1 "$@"; }

@@ -17,7 +17,7 @@ use glam::Mat4;
 use nemo_core::headset::HmdFrame;
 use nemo_core::log::{OnlineResampler, Rejected, ResampledFrame};
 use nemo_core::model::{BatchSizeError, BodyPose, HmdNemo, SessionBatch, SettingError, UserHeight};
-use nemo_fit::refine::{FitMode, FitSettings, Refiner, session_easing};
+use nemo_fit::refine::{FitMode, FitSettings, Refiner, session_shown_body};
 
 use crate::avatar::Avatar;
 use crate::driver::{DRIVER_RATE_HZ, DriverError};
@@ -85,7 +85,7 @@ impl<'m> DriverBatch<'m> {
         let settings = FitSettings { mode: fit, ..FitSettings::default() };
         let avatars: Vec<&Avatar> = avatars.into_iter().collect();
         let mut batch = SessionBatch::new(model, avatars.len());
-        batch.set_reentry_easing(session_easing(fit));
+        batch.set_shown_body(session_shown_body(fit));
         let mut members = Vec::with_capacity(avatars.len());
         for (i, avatar) in avatars.iter().enumerate() {
             let skeleton = batch.skeleton(i).ok_or(SettingError::Stream { index: i, streams: avatars.len() })?;

@@ -139,6 +139,15 @@ enum NemoStatus nemo_session_set_user_height(struct NemoSession *session, float 
 // `session` is null or a live session not used by another thread during the call.
 enum NemoStatus nemo_session_set_reentry_easing(struct NemoSession *session, uint32_t frames);
 
+// Without a fit (`NEMO_FIT_NONE`), smooth the network's body frame to frame at `strength`
+// (0.25 by default; 0: the network's body as it is; 1: the strongest; outside 0–1 or NaN is
+// refused). It never lags a body moving at constant velocity. A fit gets the network's body as
+// it is: the setting applies whenever the fit is none.
+//
+// # Safety
+// `session` is null or a live session not used by another thread during the call.
+enum NemoStatus nemo_session_set_output_smoothing(struct NemoSession *session, float strength);
+
 // Change how the body is refined (a `NemoFit` value; takes effect at the next step).
 //
 // # Safety

@@ -21,7 +21,7 @@ use std::sync::Arc;
 
 use glam::{Quat, Vec3};
 use nemo_core::headset::{HmdFrame, Pose6};
-use nemo_core::model::{HmdNemo, ReentryEasing, UserHeight};
+use nemo_core::model::{HmdNemo, OutputSmoothing, ReentryEasing, UserHeight};
 use nemo_fit::refine::{FitMode, RefinedSession};
 
 /// The ABI's version: bumped whenever a struct or a signature changes.
@@ -306,6 +306,30 @@ pub unsafe extern "C" fn nemo_session_set_reentry_easing(session: *mut NemoSessi
         match ReentryEasing::new(frames) {
             Ok(easing) => {
                 s.session.set_reentry_easing(easing);
+                NemoStatus::Ok
+            }
+            Err(e) => fail(NemoStatus::Setting, e.to_string()),
+        }
+    })
+}
+
+/// Without a fit (`NEMO_FIT_NONE`), smooth the network's body frame to frame at `strength`
+/// (0.25 by default; 0: the network's body as it is; 1: the strongest; outside 0–1 or NaN is
+/// refused). It never lags a body moving at constant velocity. A fit gets the network's body as
+/// it is: the setting applies whenever the fit is none.
+///
+/// # Safety
+/// `session` is null or a live session not used by another thread during the call.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn nemo_session_set_output_smoothing(session: *mut NemoSession, strength: f32) -> NemoStatus {
+    guard(|| {
+        // SAFETY: null or live and unshared by the contract.
+        let Some(s) = (unsafe { session.as_mut() }) else {
+            return fail(NemoStatus::NullPointer, "nemo_session_set_output_smoothing: session is null");
+        };
+        match OutputSmoothing::new(strength) {
+            Ok(smoothing) => {
+                s.session.set_output_smoothing(smoothing);
                 NemoStatus::Ok
             }
             Err(e) => fail(NemoStatus::Setting, e.to_string()),

@@ -59,7 +59,9 @@ fn golden() -> BTreeMap<String, String> {
     serde_json::from_value(v["fnv1a64"].clone()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn replay(program: &Path, frames: &Path, fit: u32, easing: Option<u32>) -> String {
+/// `shown`: the re-entry easing's frames and the smoothing's strength (the session's defaults
+/// when `None`).
+fn replay(program: &Path, frames: &Path, fit: u32, shown: Option<(u32, f32)>) -> String {
     // The program finds the library by its rpath (this test's deps folder). cargo's
     // LD_LIBRARY_PATH would come first and can name target/<profile>, where an older
     // `cargo build` may have left a stale copy.
@@ -68,12 +70,12 @@ fn replay(program: &Path, frames: &Path, fit: u32, easing: Option<u32>) -> Strin
         .arg(root().join("weights/nemo.pt"))
         .arg(frames)
         .arg(fit.to_string())
-        .args(easing.map(|e| e.to_string()))
+        .args(shown.iter().flat_map(|(easing, smoothing)| [easing.to_string(), smoothing.to_string()]))
         .output()
         .unwrap_or_else(|e| panic!("{e}"));
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "{}: {stdout}\n{}", program.display(), String::from_utf8_lossy(&out.stderr));
-    assert_eq!(stdout.matches("refused as expected").count(), 7, "{stdout}");
+    assert_eq!(stdout.matches("refused as expected").count(), 8, "{stdout}");
     stdout
         .lines()
         .find_map(|l| l.strip_prefix("digest: "))
@@ -91,9 +93,14 @@ fn a_c_program_reproduces_nemo_runs_digests_and_is_clean_under_asan() {
         let frames = frames_file(log);
         assert_eq!(replay(&program, &frames, 0, None), golden[&format!("{log} f32")], "{log} {scenario}, fit none");
         assert_eq!(
-            replay(&program, &frames, 0, Some(0)),
-            golden[&format!("{log} f32 no-easing")],
-            "{log} {scenario}, fit none, no re-entry easing"
+            replay(&program, &frames, 0, Some((5, 0.0))),
+            golden[&format!("{log} f32 no-smoothing")],
+            "{log} {scenario}, fit none, no smoothing"
+        );
+        assert_eq!(
+            replay(&program, &frames, 0, Some((0, 0.0))),
+            golden[&format!("{log} f32 network")],
+            "{log} {scenario}, fit none, neither smoothing nor easing: the network's own body"
         );
         assert_eq!(
             replay(&program, &frames, 3, None),

@@ -11,7 +11,9 @@ use nemo_core::headset::{FEATURE_COUNT, HmdFrame, Pose6, hmd_frame_from_body};
 use nemo_core::metrics::{
     Metrics, ReentryJumps, SETTLED_FRAMES, TrackedHandErrors, markdown_table, mean_over_sequences, sequence_metrics,
 };
-use nemo_core::model::{FaultCounts, HmdNemo, ReentryEasing, Session, body_pose_from_output, is_usable};
+use nemo_core::model::{
+    FaultCounts, HmdNemo, OutputSmoothing, ReentryEasing, Session, ShownBody, body_pose_from_output, is_usable,
+};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 use nemo_core::visibility::{Frustum, Scenario};
 use nemo_fit::refine::{FitMode, FitSettings, Refiner};
@@ -58,6 +60,11 @@ pub struct Args {
     /// itself and gets the network's body as it is.
     #[arg(long, default_value_t = nemo_core::model::REENTRY_EASING_FRAMES)]
     reentry_easing: u32,
+    /// Without a fit, smooth the network's body frame to frame at this strength, as a
+    /// `Session` does (0: the network's body as it is; 1: the strongest). A fit gets the
+    /// network's body as it is.
+    #[arg(long, default_value_t = nemo_core::model::OUTPUT_SMOOTHING_STRENGTH)]
+    smoothing: f32,
 }
 
 /// What the headset observed at frame `f` of a prepared clip: the true head and wrists, each
@@ -79,14 +86,15 @@ pub fn tracked(clip: &PreparedClip, scenario: Scenario) -> Vec<[bool; 2]> {
 /// Predicted local rotations and world joints of one prepared clip, streamed frame by frame,
 /// and the frames whose network output was not usable (`is_usable`) (the previous body stands in, as a
 /// `Session` does; `nemo eval` reports the count). A returning arm is eased by `easing`, as a
-/// `Session` does (the caller passes `ReentryEasing::OFF` with a fit, as `RefinedSession` does).
+/// `Session` does, after smoothing the network's body as a `Session` does (`shown`; the caller
+/// passes `ShownBody::NETWORK` with a fit, as `RefinedSession` does).
 pub fn predict(
     model: &HmdNemo,
     clip: &PreparedClip,
     scenario: Scenario,
     skeleton: &Skeleton,
     fit: FitMode,
-    mut easing: ReentryEasing,
+    mut shown: ShownBody,
 ) -> (Vec<[Quat; JOINT_COUNT]>, Vec<[Vec3; JOINT_COUNT]>, FaultCounts) {
     let mut faults = FaultCounts::default();
     let mut last = nemo_core::model::rest_pose(skeleton);
@@ -104,10 +112,10 @@ pub fn predict(
             Pose6 { rotation: Quat::from_rotation_y(clip.heading_yaw_rad[f]), position_m: clip.heading_origin_m[f] };
         let network = body_pose_from_output(out, &heading, skeleton, 1.0);
         let network = if is_usable(&network) {
-            easing.apply(observed, &last, network, skeleton)
+            shown.apply(observed, &last, network, skeleton)
         } else {
             faults.bad_outputs += 1;
-            easing.reset();
+            shown.reset();
             last
         };
         let body = if fit == FitMode::None {
@@ -124,8 +132,13 @@ pub fn predict(
 
 pub fn run(args: &Args) -> Result<()> {
     rayon::ThreadPoolBuilder::new().num_threads(args.threads).build_global().ok();
-    // The easing's range is checked (by `ReentryEasing::new`) before the weights are read.
-    let easing = if args.fit == FitMode::None { ReentryEasing::new(args.reentry_easing)? } else { ReentryEasing::OFF };
+    // The settings' ranges are checked (by `ReentryEasing::new`, `OutputSmoothing::new`) before
+    // the weights are read.
+    let shown = if args.fit == FitMode::None {
+        ShownBody { easing: ReentryEasing::new(args.reentry_easing)?, smoothing: OutputSmoothing::new(args.smoothing)? }
+    } else {
+        ShownBody::NETWORK
+    };
     let loaded = HmdNemo::load(&args.weights)?;
     let model = if args.bf16 { loaded.to_bf16() } else { loaded };
     let skeleton = Skeleton::neutral();
@@ -142,7 +155,7 @@ pub fn run(args: &Args) -> Result<()> {
         .progress_with(bar)
         .map(|path| {
             let clip = prepare_clip(path, "clip", &skeleton, &Frustum::default())?;
-            let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit, easing);
+            let (rot, joints, faults) = predict(&model, &clip, args.scenario, &skeleton, args.fit, shown);
             let gt_rot: Vec<[Quat; JOINT_COUNT]> = clip.motion.poses.iter().map(|p| p.local_rotations).collect();
             let tracked = tracked(&clip, args.scenario);
             Ok((
@@ -174,16 +187,26 @@ pub fn run(args: &Args) -> Result<()> {
         },
         if args.bf16 { ", bf16 weights" } else { "" }
     );
-    let label = match (args.fit, easing.frames()) {
-        (FitMode::None, 0) => label,
-        (FitMode::None, n) => format!("{label}, re-entry easing {n} frames"),
-        (fit, _) => format!("{label}, fit {fit}"),
+    let label = match args.fit {
+        FitMode::None => {
+            let (easing, smoothing) = (shown.easing.frames(), shown.smoothing.strength());
+            let mut label = label;
+            if smoothing > 0.0 {
+                label = format!("{label}, smoothing {smoothing}");
+            }
+            if easing > 0 {
+                label = format!("{label}, re-entry easing {easing} frames");
+            }
+            label
+        }
+        fit => format!("{label}, fit {fit}"),
     };
     print!("{}", markdown_table(&[(label, summary)]));
     println!("\n{} clips, {} frames", summary.clips, summary.frames);
     let mut json = serde_json::to_value(summary)?;
     json["fit"] = serde_json::Value::from(args.fit.to_string());
-    json["reentry_easing_frames"] = easing.frames().into();
+    json["reentry_easing_frames"] = shown.easing.frames().into();
+    json["output_smoothing"] = shown.smoothing.strength().into();
     // Prepared clips carry encoded features, so the headset's fault policy (held heads,
     // restarts) has nothing to do here: only the network's own unusable outputs can occur.
     println!("faults: {faults}");

@@ -14,7 +14,7 @@ use nemo_avatar::mannequin::mannequin_glb;
 use nemo_core::dataset::CANONICAL_FPS;
 use nemo_core::log::{TrackingLog, read_log, resample};
 use nemo_core::metrics::{markdown_table, mean_over_sequences, sequence_metrics};
-use nemo_core::model::{HmdNemo, ReentryEasing};
+use nemo_core::model::{HmdNemo, OutputSmoothing, ReentryEasing};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 use nemo_fit::refine::{FitMode, RefinedSession};
 
@@ -53,6 +53,10 @@ pub struct Args {
     /// output (default 5; 0: the network's body as it is). A fit eases the arm itself.
     #[arg(long)]
     reentry_easing: Option<u32>,
+    /// With `--fit none`: the strength the network's body is smoothed with frame to frame
+    /// (default 0.25; 0: the network's body as it is; 1: the strongest).
+    #[arg(long)]
+    smoothing: Option<f32>,
     /// Write the summary here as JSON: frames, fault counts, and the metrics when the log has
     /// ground truth (`nemo eval`'s keys).
     #[arg(long)]
@@ -204,6 +208,14 @@ pub fn run(args: &Args) -> Result<()> {
             args.fit
         );
         session.set_reentry_easing(ReentryEasing::new(frames)?);
+    }
+    if let Some(strength) = args.smoothing {
+        anyhow::ensure!(
+            args.fit == FitMode::None,
+            "--smoothing is the session's smoothing without a fit; --fit {} gets the network's body as it is",
+            args.fit
+        );
+        session.set_output_smoothing(OutputSmoothing::new(strength)?);
     }
     let mut digest = Digest::default();
     let mut fit_seconds = Vec::with_capacity(log.frames.len());

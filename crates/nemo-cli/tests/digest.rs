@@ -45,11 +45,13 @@ fn demo_digests_are_the_recorded_ones_on_1_and_2_threads() {
     let record = root().join("tests/golden/digests.json");
     let mut modes: Vec<(&str, Option<&str>, &[&str])> = vec![("f32", None, &[])];
     if has_fit() {
-        // The network alone (with the session's re-entry easing, and without it: the network's
-        // own bits), then the network refined onto the headset (the paper's mode).
+        // The network alone as a session shows it (smoothed, a returning arm eased), with the
+        // easing only, and as it is (the network's own bits), then the network refined onto
+        // the headset (the paper's mode).
         modes = vec![
             ("f32", Some("none"), &[]),
-            ("f32 no-easing", Some("none"), &["--reentry-easing", "0"]),
+            ("f32 no-smoothing", Some("none"), &["--smoothing", "0"]),
+            ("f32 network", Some("none"), &["--smoothing", "0", "--reentry-easing", "0"]),
             ("fit-auto", Some("auto"), &[]),
         ];
     }

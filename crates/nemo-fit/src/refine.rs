@@ -11,7 +11,9 @@ use std::time::Instant;
 
 use glam::DVec3;
 use nemo_core::headset::{EYES_FROM_HEAD_JOINT_M, HmdFrame, Pose6, checked_pose};
-use nemo_core::model::{BodyPose, HmdNemo, ReentryEasing, Session, SessionBatch, is_finite, rest_pose};
+use nemo_core::model::{
+    BodyPose, HmdNemo, OutputSmoothing, ReentryEasing, Session, SessionBatch, ShownBody, is_finite, rest_pose,
+};
 use nemo_core::skeleton::{JOINT_COUNT, Skeleton};
 
 use crate::energy::kinematics::{PARAMETER_COUNT, PosedBody, Prediction};
@@ -314,18 +316,18 @@ fn body_pose(body: &PosedBody, network: &BodyPose) -> BodyPose {
     }
 }
 
-/// The session's own re-entry easing under a fit mode: the default without a fit, none with
-/// one (the fit eases a returning arm itself, onto the observation, from the network's body as
-/// it is: its settings were chosen on that).
+/// What the session does to its body under a fit mode: the default smoothing and re-entry
+/// easing without a fit, nothing with one (the fit smooths and eases a returning arm itself,
+/// onto the observation, from the network's body as it is: its settings were chosen on that).
 /// (`RefinedSession`, `RefinedBatch`, and anything else that puts a `Refiner` after a
 /// `Session` or `SessionBatch`.)
-pub fn session_easing(mode: FitMode) -> ReentryEasing {
-    easing_under(mode, ReentryEasing::default())
+pub fn session_shown_body(mode: FitMode) -> ShownBody {
+    shown_under(mode, ShownBody::default())
 }
 
-/// `without_fit` under `FitMode::None`, none under a fit.
-fn easing_under(mode: FitMode, without_fit: ReentryEasing) -> ReentryEasing {
-    if mode == FitMode::None { without_fit } else { ReentryEasing::OFF }
+/// `without_fit` under `FitMode::None`, the network's body under a fit.
+fn shown_under(mode: FitMode, without_fit: ShownBody) -> ShownBody {
+    if mode == FitMode::None { without_fit } else { ShownBody::NETWORK }
 }
 
 /// A [`Session`] whose every step is refined.
@@ -333,8 +335,8 @@ fn easing_under(mode: FitMode, without_fit: ReentryEasing) -> ReentryEasing {
 pub struct RefinedSession<'m> {
     session: Session<'m>,
     refiner: Refiner,
-    /// The session's re-entry easing while the mode is `FitMode::None`.
-    easing_without_fit: ReentryEasing,
+    /// The session's smoothing and re-entry easing while the mode is `FitMode::None`.
+    shown_without_fit: ShownBody,
 }
 
 impl<'m> RefinedSession<'m> {
@@ -344,15 +346,22 @@ impl<'m> RefinedSession<'m> {
 
     pub fn with_settings(model: &'m HmdNemo, settings: FitSettings) -> Self {
         let mut session = Session::new(model);
-        session.set_reentry_easing(session_easing(settings.mode));
-        Self { session, refiner: Refiner::new(settings), easing_without_fit: ReentryEasing::default() }
+        session.set_shown_body(session_shown_body(settings.mode));
+        Self { session, refiner: Refiner::new(settings), shown_without_fit: ShownBody::default() }
     }
 
     /// The re-entry easing the session uses while the mode is `FitMode::None` (the default's
     /// unless set; a fit eases the arm itself, so with one the session never eases).
     pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
-        self.easing_without_fit = easing;
-        self.session.set_reentry_easing(easing_under(self.mode(), easing));
+        self.shown_without_fit.easing = easing;
+        self.session.set_shown_body(shown_under(self.mode(), self.shown_without_fit));
+    }
+
+    /// The output smoothing the session uses while the mode is `FitMode::None` (the default's
+    /// unless set; with a fit the session never smooths).
+    pub fn set_output_smoothing(&mut self, smoothing: OutputSmoothing) {
+        self.shown_without_fit.smoothing = smoothing;
+        self.session.set_shown_body(shown_under(self.mode(), self.shown_without_fit));
     }
 
     /// One 60 Hz frame → the refined body.
@@ -387,7 +396,7 @@ impl<'m> RefinedSession<'m> {
 
     pub fn set_mode(&mut self, mode: FitMode) {
         if (mode == FitMode::None) != (self.mode() == FitMode::None) {
-            self.session.set_reentry_easing(easing_under(mode, self.easing_without_fit));
+            self.session.set_shown_body(shown_under(mode, self.shown_without_fit));
         }
         self.refiner.set_mode(mode);
     }
@@ -432,7 +441,7 @@ impl<'m> RefinedBatch<'m> {
     pub fn new(model: &'m HmdNemo, streams: usize, settings: FitSettings) -> Self {
         let refiner = Refiner::new(settings);
         let mut batch = SessionBatch::new(model, streams);
-        batch.set_reentry_easing(session_easing(settings.mode));
+        batch.set_shown_body(session_shown_body(settings.mode));
         Self { batch, poses: vec![*refiner.pose(); streams], refiners: vec![refiner; streams] }
     }
 

@@ -39,8 +39,8 @@ static int read_pose(FILE *f, NemoPose *p) {
 }
 
 int main(int argc, char **argv) {
-  if (argc != 4 && argc != 5) {
-    fprintf(stderr, "usage: replay WEIGHTS FRAMES.txt FIT [REENTRY_EASING_FRAMES]\n");
+  if (argc < 4 || argc > 6) {
+    fprintf(stderr, "usage: replay WEIGHTS FRAMES.txt FIT [REENTRY_EASING_FRAMES [SMOOTHING]]\n");
     return 2;
   }
   if (nemo_abi_version() != NEMO_ABI_VERSION) return 3;
@@ -61,7 +61,9 @@ int main(int argc, char **argv) {
   nemo_model_free(model);
   bad |= expect_error(nemo_session_set_user_height(session, 7.0f), NEMO_STATUS_SETTING, "a 7 m user");
   bad |= expect_error(nemo_session_set_reentry_easing(session, 121), NEMO_STATUS_SETTING, "a 121-frame easing");
-  if (argc == 5 && nemo_session_set_reentry_easing(session, (uint32_t)atoi(argv[4])) != NEMO_STATUS_OK) return 1;
+  bad |= expect_error(nemo_session_set_output_smoothing(session, 1.5f), NEMO_STATUS_SETTING, "smoothing at 1.5");
+  if (argc >= 5 && nemo_session_set_reentry_easing(session, (uint32_t)atoi(argv[4])) != NEMO_STATUS_OK) return 1;
+  if (argc == 6 && nemo_session_set_output_smoothing(session, (float)atof(argv[5])) != NEMO_STATUS_OK) return 1;
   FILE *f = fopen(argv[2], "r");
   if (!f) return 1;
   NemoFrame frame;

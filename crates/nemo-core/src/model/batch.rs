@@ -7,6 +7,8 @@ use glam::{Quat, Vec3};
 use super::engine::{Engine, Stream, thread_pool};
 use super::reentry::ReentryEasing;
 use super::session::{BodyPose, MAX_THREADS, SettingError, UserHeight, body_pose_from_output, is_usable, rest_pose};
+use super::shown::ShownBody;
+use super::smoothing::OutputSmoothing;
 use super::{HmdNemo, NetworkOutput};
 use crate::headset::{HmdFrame, Pose6};
 use crate::skeleton::Skeleton;
@@ -99,7 +101,17 @@ impl<'m> SessionBatch<'m> {
 
     /// Every stream's re-entry easing, as [`super::Session::set_reentry_easing`].
     pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
-        self.streams.iter_mut().for_each(|s| s.easing = easing);
+        self.streams.iter_mut().for_each(|s| s.shown.easing = easing);
+    }
+
+    /// Every stream's output smoothing, as [`super::Session::set_output_smoothing`].
+    pub fn set_output_smoothing(&mut self, smoothing: OutputSmoothing) {
+        self.streams.iter_mut().for_each(|s| s.shown.smoothing = smoothing);
+    }
+
+    /// Both at once, as [`super::Session::set_shown_body`].
+    pub fn set_shown_body(&mut self, shown: ShownBody) {
+        self.streams.iter_mut().for_each(|s| s.shown = shown);
     }
 
     /// The skeleton stream `i`'s body is posed on (NeMo-22 scaled to its user), `None` when
@@ -156,10 +168,10 @@ impl<'m> SessionBatch<'m> {
             // Never a NaN body: an unusable output keeps the stream's previous body.
             let body = body_pose_from_output(out, heading, &stream.skeleton, stream.scale);
             if is_usable(&body) {
-                *pose = stream.easing.apply(*observed, pose, body, &stream.skeleton);
+                *pose = stream.shown.apply(*observed, pose, body, &stream.skeleton);
             } else {
                 stream.faults.bad_outputs += 1;
-                stream.easing.reset();
+                stream.shown.reset();
             }
         };
         let chunk = chunk_of(parts);

@@ -5,8 +5,8 @@
 use std::sync::Arc;
 
 use super::network::{BatchState, Scratch};
-use super::reentry::ReentryEasing;
 use super::session::{HEIGHT_ESTIMATE_FRAMES, MAX_THREADS, SettingError, UserHeight};
+use super::shown::ShownBody;
 use super::signal::SignalFrame;
 use super::{HmdNemo, NetworkOutput, Trace};
 use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder, checked_frame};
@@ -15,8 +15,9 @@ use crate::tensor::compute::Compute;
 use crate::tensor::kernels::Path;
 
 /// One stream's signal side: its user's height, the encoder of the headset signal, the
-/// skeleton the body is posed on, and the easing of a returning arm (forgotten with the rest
-/// of the stream's past at every restart and reset).
+/// skeleton the body is posed on, and what happens to the network's body before it is shown
+/// (smoothing, the easing of a returning arm: forgotten with the rest of the stream's past at
+/// every restart and reset).
 #[derive(Debug, Clone)]
 pub(crate) struct Stream {
     pub(crate) height: UserHeight,
@@ -32,7 +33,7 @@ pub(crate) struct Stream {
     pub(crate) faults: FaultCounts,
     /// Set when `admit` restarted the signal side inside a batch: its network state must follow.
     pub(crate) restart_pending: bool,
-    pub(crate) easing: ReentryEasing,
+    pub(crate) shown: ShownBody,
 }
 
 /// Frames a stream holds its last good frame for before it restarts at the next good one
@@ -103,7 +104,7 @@ impl Stream {
             held: 0,
             faults: FaultCounts::default(),
             restart_pending: false,
-            easing: ReentryEasing::default(),
+            shown: ShownBody::default(),
         }
     }
 
@@ -171,12 +172,12 @@ impl Stream {
     /// Forget the motion (velocities) but not the user: what a fault restart does.
     pub(crate) fn restart(&mut self) {
         self.encoder.reset();
-        self.easing.reset();
+        self.shown.reset();
     }
 
     pub(crate) fn reset(&mut self) {
         self.encoder.reset();
-        self.easing.reset();
+        self.shown.reset();
         self.last_good = None;
         self.held = 0;
         if self.height == UserHeight::Estimate {

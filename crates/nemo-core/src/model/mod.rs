@@ -8,7 +8,9 @@ mod engine;
 mod network;
 mod reentry;
 mod session;
+mod shown;
 mod signal;
+mod smoothing;
 
 pub use batch::{BatchSizeError, SessionBatch};
 pub use engine::{FaultCounts, MAX_HEAD_STEP_M, MAX_HELD_FRAMES};
@@ -18,7 +20,9 @@ pub use session::{
     BodyPose, HEIGHT_ESTIMATE_FRAMES, MAX_STREAM_GAP_S, MAX_THREADS, Session, SettingError, USER_HEIGHT_RANGE_M,
     UserHeight, body_pose_from_output, is_finite, is_usable, rest_pose, run_log,
 };
+pub use shown::ShownBody;
 pub use signal::{SessionSignal, SignalFrame};
+pub use smoothing::{OUTPUT_SMOOTHING_STRENGTH, OutputSmoothing};
 
 /// Architecture constants (the Python model's `model.py`).
 pub const INPUTS: usize = 5;

@@ -6,7 +6,9 @@ use glam::{Quat, Vec3};
 
 use super::engine::{Engine, FaultCounts};
 use super::reentry::{MAX_REENTRY_EASING_FRAMES, ReentryEasing};
+use super::shown::ShownBody;
 use super::signal::{SessionSignal, SignalFrame};
+use super::smoothing::OutputSmoothing;
 use super::{HmdNemo, NetworkOutput, OUTPUT, Trace};
 use crate::fk::forward_kinematics;
 use crate::headset::{HmdFrame, Pose6};
@@ -65,6 +67,8 @@ pub enum SettingError {
     Pool { threads: usize, source: rayon::ThreadPoolBuildError },
     #[error("re-entry easing over {0} frames: must be from 0 (off) to {MAX_REENTRY_EASING_FRAMES}")]
     ReentryEasing(u32),
+    #[error("output smoothing at strength {0}: must be from 0 (off) to 1")]
+    OutputSmoothing(f32),
     #[error("stream {index} of a batch of {streams}")]
     Stream { index: usize, streams: usize },
     #[error(transparent)]
@@ -108,7 +112,20 @@ impl<'m> Session<'m> {
     /// `ReentryEasing::OFF`: the network's body as it is, what a refinement that eases the arm
     /// itself wants). A return under way is forgotten.
     pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
-        self.signal.stream.easing = easing;
+        self.signal.stream.shown.easing = easing;
+    }
+
+    /// How the network's body is smoothed frame to frame before it is shown
+    /// (`OutputSmoothing::default()`, at [`super::OUTPUT_SMOOTHING_STRENGTH`], unless set;
+    /// `OutputSmoothing::OFF`: the network's body as it is, what a refinement wants). The
+    /// bodies it remembers are forgotten.
+    pub fn set_output_smoothing(&mut self, smoothing: OutputSmoothing) {
+        self.signal.stream.shown.smoothing = smoothing;
+    }
+
+    /// Both at once: [`ShownBody::NETWORK`] shows the network's body as it is.
+    pub fn set_shown_body(&mut self, shown: ShownBody) {
+        self.signal.stream.shown = shown;
     }
 
     /// Split each frame's products over `threads` threads (a pool of its own; 1, the
@@ -184,7 +201,7 @@ impl<'m> Session<'m> {
         let stream = &mut self.signal.stream;
         let pose = body_pose_from_output(&self.engine.outputs[0], &signal.heading, &stream.skeleton, stream.scale);
         if is_usable(&pose) {
-            self.pose = stream.easing.apply(signal.observed, &self.pose, pose, &stream.skeleton);
+            self.pose = stream.shown.apply(signal.observed, &self.pose, pose, &stream.skeleton);
         } else {
             self.signal.restart_after_bad_output();
             self.engine.state.reset(0);
