@@ -6,6 +6,7 @@ frame and Euler order to OpenXR's — must equal the joint nemo recorded for it 
 """
 
 import json
+import socket
 import subprocess
 import threading
 from pathlib import Path
@@ -64,6 +65,14 @@ def test_python_osc_receives_vrchat_trackers_that_convert_back_to_nemos_joints(t
     # hands each datagram to its own thread, so two frames' messages could interleave in
     # `received` and the 18-message slices below would mix frames (seen once in CI).
     server = BlockingOSCUDPServer(("127.0.0.1", 0), dispatcher)
+    # Loopback UDP loses a datagram only when the receive buffer overflows, and on a loaded
+    # machine this handler can fall far behind nemo's 8x-speed replay (seen once in CI: 2 of
+    # 1,224 bundles dropped while two builds ran). A buffer that holds the whole replay (1,224
+    # datagrams of about 1 KB) takes the machine's load out of the test; nemo sends every frame.
+    try:  # SO_RCVBUFFORCE (Linux's 33; Python's socket module does not name it) needs root
+        server.socket.setsockopt(socket.SOL_SOCKET, getattr(socket, "SO_RCVBUFFORCE", 33), 32 << 20)
+    except OSError:  # capped by net.core.rmem_max
+        server.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 32 << 20)
     port = server.server_address[1]
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
