@@ -354,14 +354,14 @@ impl<'m> RefinedSession<'m> {
     /// unless set; a fit eases the arm itself, so with one the session never eases).
     pub fn set_reentry_easing(&mut self, easing: ReentryEasing) {
         self.shown_without_fit.easing = easing;
-        self.session.set_shown_body(shown_under(self.mode(), self.shown_without_fit));
+        self.session.set_reentry_easing(shown_under(self.mode(), self.shown_without_fit).easing);
     }
 
     /// The output smoothing the session uses while the mode is `FitMode::None` (the default's
     /// unless set; with a fit the session never smooths).
     pub fn set_output_smoothing(&mut self, smoothing: OutputSmoothing) {
         self.shown_without_fit.smoothing = smoothing;
-        self.session.set_shown_body(shown_under(self.mode(), self.shown_without_fit));
+        self.session.set_output_smoothing(shown_under(self.mode(), self.shown_without_fit).smoothing);
     }
 
     /// One 60 Hz frame → the refined body.
