@@ -2,21 +2,30 @@
 # After training: export the best checkpoints as the shipped weights, regenerate the golden
 # fixtures from them, evaluate both models on the test split (MC and HT) into weights/metrics/,
 # and keep the training curves beside the weights.
-# Usage: scripts/release_weights.sh [--version nemo-vN --date YYYY-MM-DD] [THREADS]
+# Usage: scripts/release_weights.sh [--version nemo-vN --date YYYY-MM-DD] [--checkpoint best|last] [--avatarposer-checkpoint best|last] [THREADS]
 # With --version the release is named: nemo.safetensors carries version, date and the commit it
 # is made on in its metadata (nemo_torch.export), the runs are read from runs/nemo-vN/ and
 # runs/avatarposer-vN/ (as weights/training/vN.sh writes them) and the curves are kept as
 # weights/training/nemo-vN-* and avatarposer-vN-*. Without it: runs/nemo/, runs/avatarposer/,
 # weights/training/nemo-* (unversioned: name the files before committing them).
+# --checkpoint picks the run's file: best.pt (the lowest windowed validation loss, the default)
+# or last.pt, for both models unless --avatarposer-checkpoint picks the baseline's apart; streamed
+# validation, not the windowed loss, chooses each (model card).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-threads=2 version= date=
+threads=2 version= date= checkpoint=best ap_checkpoint=
 while (($#)); do
   case $1 in
     --version) version=$2; shift 2 ;;
     --date) date=$2; shift 2 ;;
+    --checkpoint) checkpoint=$2; shift 2 ;;
+    --avatarposer-checkpoint) ap_checkpoint=$2; shift 2 ;;
     *) threads=$1; shift ;;
   esac
+done
+ap_checkpoint=${ap_checkpoint:-$checkpoint}
+for c in "$checkpoint" "$ap_checkpoint"; do
+  [[ $c == best || $c == last ]] || { echo "--checkpoint, --avatarposer-checkpoint: best or last, got $c" >&2; exit 2; }
 done
 export PYTHONPATH=python
 py=.venv/bin/python
@@ -30,8 +39,8 @@ elif [[ -n $date ]]; then
   echo "--date needs --version" >&2; exit 2
 fi
 ap=()
-[[ -f runs/avatarposer$suffix/best.pt ]] && ap=(--avatarposer "runs/avatarposer$suffix/best.pt")
-$py -m nemo_torch.export --nemo "runs/nemo$suffix/best.pt" "${ap[@]}" "${named[@]}" --out weights
+[[ -f runs/avatarposer$suffix/$ap_checkpoint.pt ]] && ap=(--avatarposer "runs/avatarposer$suffix/$ap_checkpoint.pt")
+$py -m nemo_torch.export --nemo "runs/nemo$suffix/$checkpoint.pt" "${ap[@]}" "${named[@]}" --out weights
 $py -m nemo_torch.golden --weights weights/nemo.pt --prepared .cache/train.safetensors --out tests/golden
 mkdir -p weights/metrics weights/training
 [[ -f .cache/test.safetensors ]] || ./target/release/nemo prepare --data .cache/motion --split test --out .cache/test.safetensors

@@ -26,6 +26,7 @@ from .losses import W_JERK, W_REENTRY, W_ROT, avatarposer_loss, nemo_loss
 from .model import HmdNemo
 
 TERMS = ["rot", "root", "pos", "vel", "forecast", "jerk", "reentry"]
+VAL_BATCH = 256
 LOG_FIELDS = ["step", "elapsed_s", "lr", "loss", *TERMS, "val_loss"]
 
 
@@ -118,6 +119,9 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="run folder (resumed if it holds a checkpoint)")
     ap.add_argument("--steps", type=int, default=1600)
     ap.add_argument("--batch", type=int, default=256)
+    ap.add_argument("--window", type=int, default=40,
+                    help="HMD-NeMo: frames per training window (validation windows stay 40, so the loss curve stays comparable; "
+                         "AvatarPoser's input window is fixed at 40)")
     ap.add_argument("--lr", type=float, default=1e-3)
     ap.add_argument("--ht-fraction", type=float, default=0.5)
     ap.add_argument("--threads", type=int, default=2)
@@ -143,9 +147,13 @@ def main(argv=None):
     os.makedirs(args.out, exist_ok=True)
     data = load_prepared(args.prepared)
     train_clips, val_clips = validation_clips(data)
-    sampler = WindowSampler(data, train_clips, seed=args.seed)
+    if args.model == "avatarposer" and args.window != WINDOW:
+        ap.error(f"--window: AvatarPoser's input window is {WINDOW} frames")
+    sampler = WindowSampler(data, train_clips, length=args.window, seed=args.seed)
     val_sampler = WindowSampler(data, val_clips, seed=12345)
-    val_batches = [val_sampler.batch(args.batch, args.ht_fraction) for _ in range(2)]
+    # Fixed validation windows (2 x 256 of 40 frames) whatever --batch and --window, so every
+    # run's validation loss is measured on the same windows.
+    val_batches = [val_sampler.batch(VAL_BATCH, args.ht_fraction) for _ in range(2)]
     fk = ForwardKinematics(data.offsets_m, data.parents).to(args.device)
     model = build(args.model).to(args.device)
     opt = torch.optim.Adam(model.parameters(), lr=args.lr)

@@ -142,6 +142,33 @@ fn guard(f: impl FnOnce() -> NemoStatus) -> NemoStatus {
     }
 }
 
+/// The body of every call that changes one session's settings: a null session is refused with
+/// the call's name, and `change`'s status is the call's.
+///
+/// # Safety
+/// `session` is null or a live session not used by another thread during the call.
+unsafe fn with_session(
+    session: *mut NemoSession,
+    call: &str,
+    change: impl FnOnce(&mut NemoSession) -> NemoStatus,
+) -> NemoStatus {
+    guard(|| {
+        // SAFETY: null or live and unshared by the caller's contract.
+        match unsafe { session.as_mut() } {
+            Some(s) => change(s),
+            None => fail(NemoStatus::NullPointer, format!("{call}: session is null")),
+        }
+    })
+}
+
+/// A setting's outcome as the call's status; why it was refused goes to `nemo_last_error`.
+fn setting(result: Result<(), impl std::fmt::Display>) -> NemoStatus {
+    match result {
+        Ok(()) => NemoStatus::Ok,
+        Err(e) => fail(NemoStatus::Setting, e.to_string()),
+    }
+}
+
 fn check_size<T>(given: usize, what: &str) -> Result<(), NemoStatus> {
     let want = std::mem::size_of::<T>();
     if given == want {
@@ -277,17 +304,13 @@ fn fit_mode(fit: u32) -> Result<FitMode, NemoStatus> {
 /// `session` is null or a live session not used by another thread during the call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn nemo_session_set_user_height(session: *mut NemoSession, height_m: f32) -> NemoStatus {
-    guard(|| {
-        // SAFETY: null or live and unshared by the contract.
-        let Some(s) = (unsafe { session.as_mut() }) else {
-            return fail(NemoStatus::NullPointer, "nemo_session_set_user_height: session is null");
-        };
-        let height = if height_m == 0.0 { UserHeight::Estimate } else { UserHeight::Given(height_m) };
-        match s.session.session_mut().set_user_height(height) {
-            Ok(()) => NemoStatus::Ok,
-            Err(e) => fail(NemoStatus::Setting, e.to_string()),
-        }
-    })
+    // SAFETY: forwarded from this call's contract.
+    unsafe {
+        with_session(session, "nemo_session_set_user_height", |s| {
+            let height = if height_m == 0.0 { UserHeight::Estimate } else { UserHeight::Given(height_m) };
+            setting(s.session.session_mut().set_user_height(height))
+        })
+    }
 }
 
 /// Without a fit (`NEMO_FIT_NONE`), ease a returning hand's arm onto the network's output over
@@ -298,19 +321,12 @@ pub unsafe extern "C" fn nemo_session_set_user_height(session: *mut NemoSession,
 /// `session` is null or a live session not used by another thread during the call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn nemo_session_set_reentry_easing(session: *mut NemoSession, frames: u32) -> NemoStatus {
-    guard(|| {
-        // SAFETY: null or live and unshared by the contract.
-        let Some(s) = (unsafe { session.as_mut() }) else {
-            return fail(NemoStatus::NullPointer, "nemo_session_set_reentry_easing: session is null");
-        };
-        match ReentryEasing::new(frames) {
-            Ok(easing) => {
-                s.session.set_reentry_easing(easing);
-                NemoStatus::Ok
-            }
-            Err(e) => fail(NemoStatus::Setting, e.to_string()),
-        }
-    })
+    // SAFETY: forwarded from this call's contract.
+    unsafe {
+        with_session(session, "nemo_session_set_reentry_easing", |s| {
+            setting(ReentryEasing::new(frames).map(|easing| s.session.set_reentry_easing(easing)))
+        })
+    }
 }
 
 /// Without a fit (`NEMO_FIT_NONE`), smooth the network's body frame to frame at `strength`
@@ -322,19 +338,12 @@ pub unsafe extern "C" fn nemo_session_set_reentry_easing(session: *mut NemoSessi
 /// `session` is null or a live session not used by another thread during the call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn nemo_session_set_output_smoothing(session: *mut NemoSession, strength: f32) -> NemoStatus {
-    guard(|| {
-        // SAFETY: null or live and unshared by the contract.
-        let Some(s) = (unsafe { session.as_mut() }) else {
-            return fail(NemoStatus::NullPointer, "nemo_session_set_output_smoothing: session is null");
-        };
-        match OutputSmoothing::new(strength) {
-            Ok(smoothing) => {
-                s.session.set_output_smoothing(smoothing);
-                NemoStatus::Ok
-            }
-            Err(e) => fail(NemoStatus::Setting, e.to_string()),
-        }
-    })
+    // SAFETY: forwarded from this call's contract.
+    unsafe {
+        with_session(session, "nemo_session_set_output_smoothing", |s| {
+            setting(OutputSmoothing::new(strength).map(|smoothing| s.session.set_output_smoothing(smoothing)))
+        })
+    }
 }
 
 /// Change how the body is refined (a `NemoFit` value; takes effect at the next step).
@@ -343,19 +352,18 @@ pub unsafe extern "C" fn nemo_session_set_output_smoothing(session: *mut NemoSes
 /// `session` is null or a live session not used by another thread during the call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn nemo_session_set_fit(session: *mut NemoSession, fit: u32) -> NemoStatus {
-    guard(|| {
-        // SAFETY: null or live and unshared by the contract.
-        let Some(s) = (unsafe { session.as_mut() }) else {
-            return fail(NemoStatus::NullPointer, "nemo_session_set_fit: session is null");
-        };
-        match fit_mode(fit) {
-            Ok(f) => {
-                s.session.set_mode(f);
-                NemoStatus::Ok
-            }
-            Err(e) => e,
-        }
-    })
+    // SAFETY: forwarded from this call's contract.
+    unsafe {
+        with_session(session, "nemo_session_set_fit", |s| {
+            fit_mode(fit).map_or_else(
+                |status| status,
+                |f| {
+                    s.session.set_mode(f);
+                    NemoStatus::Ok
+                },
+            )
+        })
+    }
 }
 
 /// Forget the motion (a new user, a teleport); the height setting stays.
@@ -364,14 +372,13 @@ pub unsafe extern "C" fn nemo_session_set_fit(session: *mut NemoSession, fit: u3
 /// `session` is null or a live session not used by another thread during the call.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn nemo_session_reset(session: *mut NemoSession) -> NemoStatus {
-    guard(|| {
-        // SAFETY: null or live and unshared by the contract.
-        let Some(s) = (unsafe { session.as_mut() }) else {
-            return fail(NemoStatus::NullPointer, "nemo_session_reset: session is null");
-        };
-        s.session.reset();
-        NemoStatus::Ok
-    })
+    // SAFETY: forwarded from this call's contract.
+    unsafe {
+        with_session(session, "nemo_session_reset", |s| {
+            s.session.reset();
+            NemoStatus::Ok
+        })
+    }
 }
 
 fn pose6(p: &NemoPose) -> Pose6 {
