@@ -1,7 +1,8 @@
 //! The glTF part of the bad-input corpus (`tests/bad-input/gltf/`, written by
 //! `tests/bad-input/gltf_corpus.py`): every broken avatar is an error that names the file and
 //! what is wrong (the substrings `expected.json` lists), through the library (loading, then
-//! bone mapping and calibration) and through the `nemo-viewer` binary; none panics, none loops.
+//! bone mapping and calibration); none panics, none loops. The same files through the
+//! `nemo-viewer` binary: `crates/nemo-viewer/tests/bad_avatar.rs`.
 //! The good humanoid loads and retargets.
 
 use std::collections::BTreeMap;
@@ -107,36 +108,4 @@ fn the_good_humanoid_loads_and_maps_every_bone() {
     let r = Retargeter::new(&avatar, &Skeleton::neutral()).unwrap_or_else(|e| panic!("{e}"));
     assert!(r.map.bones.iter().all(Option::is_some), "{:?}", r.map.bones);
     assert_eq!(avatar.indices.len(), 3 * 22);
-}
-
-#[cfg(feature = "app")]
-#[test]
-fn every_broken_avatar_fails_the_binary_with_a_clear_error() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let out = std::env::temp_dir().join(format!("nemo-viewer-bad-{}.png", std::process::id()));
-    let mut failures = Vec::new();
-    for (name, wants) in &gltf_cases() {
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_nemo-viewer"))
-            .arg("--avatar")
-            .arg(corpus().join(name))
-            .arg("--log")
-            .arg(root.join("demo/walk-mc.nemolog"))
-            .arg("--screenshot")
-            .arg(&out)
-            .output()
-            .unwrap_or_else(|e| panic!("cannot run nemo-viewer: {e}"));
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        if run.status.success() {
-            failures.push(format!("{name}: exit code 0"));
-        } else if stderr.contains("panicked") || run.status.code().is_none() {
-            failures.push(format!("{name}: crashed: {stderr}"));
-        } else if let Some(w) = std::iter::once(name.trim_start_matches("gltf/").to_string())
-            .chain(wants.iter().cloned())
-            .find(|w| !stderr.contains(w.as_str()))
-        {
-            failures.push(format!("{name}: stderr lacks {w:?}: {stderr}"));
-        }
-    }
-    let _ = std::fs::remove_file(&out);
-    assert!(failures.is_empty(), "{} files:\n{}", failures.len(), failures.join("\n"));
 }

@@ -21,7 +21,7 @@ fn free_port() -> u16 {
 fn malformed_datagrams_and_a_missing_receiver_are_counted_not_fatal() {
     let (listen, osc) = (free_port(), free_port());
     let stats = std::env::temp_dir().join(format!("nemo-live-{}.json", std::process::id()));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_nemo"))
+    let child = Command::new(env!("CARGO_BIN_EXE_nemo"))
         .args(["live", "--weights"])
         .arg(root().join("weights/nemo.pt"))
         .args(["--listen", &format!("127.0.0.1:{listen}"), "--osc", &format!("127.0.0.1:{osc}"), "--seconds", "4"])
