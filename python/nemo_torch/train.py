@@ -68,6 +68,20 @@ def lr_at(step: int, steps: int, lr: float) -> float:
     return lr * (0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * t)))
 
 
+def drop_log_after(log_path: str, step: int):
+    """Keep the log's rows up to the checkpoint's `step`: a run stopped between checkpoints
+    logged steps it now trains again, and each step's row must appear once."""
+    if not os.path.exists(log_path):
+        return
+    with open(log_path, newline="") as f:
+        rows = list(csv.reader(f))
+    kept = rows[:1] + [r for r in rows[1:] if r and int(r[0]) <= step]
+    tmp = log_path + ".tmp"
+    with open(tmp, "w", newline="") as f:
+        csv.writer(f).writerows(kept)
+    os.replace(tmp, log_path)
+
+
 def plot(log_path: str, png_path: str, title: str):
     import matplotlib
 
@@ -168,6 +182,7 @@ def main(argv=None):
         step, elapsed, best = ck["step"], ck["elapsed_s"], ck["best_val"]
         sampler.rng.bit_generator.state = ck["sampler_rng"]
         torch.set_rng_state(ck["torch_rng"])
+        drop_log_after(log_path, step)
         print(f"resumed {args.out} at step {step}")
     else:
         if args.init:
