@@ -4,8 +4,8 @@
 # test split streams each clip for minutes and hides a hand for seconds at a time under HT
 # (DESIGN.md, "Model selection on streamed validation clips": the windowed loss and the streamed
 # metrics disagree). One change from one starting point: the shipped nemo-v8 weights (commit
-# d6132aa; the run of 2026-12-21 started from the same tensors as its candidate file), 120 steps each, the same frames per step
-# (256 x 40 = 64 x 160 = 10,240), peak lr 5e-5, cosine, seed 10, mirroring 0.5, drop-outs 0.25,
+# d6132aa; the runs of 2026-12-21 started from the same tensors, then in a candidate file), 120
+# steps each, the same frames per step (256 x 40 = 64 x 160 = 10,240), peak lr 5e-5, cosine, seed 10, mirroring 0.5, drop-outs 0.25,
 # v4's loss (rotations x2), float32, one thread. Validation windows stay 40 frames in both
 # runs, so their loss curves compare. Judged on streamed validation:
 #   nemo eval --split train --subset validation --scenario mc|ht --fit none --threads 1

@@ -354,14 +354,12 @@ pub unsafe extern "C" fn nemo_session_set_output_smoothing(session: *mut NemoSes
 pub unsafe extern "C" fn nemo_session_set_fit(session: *mut NemoSession, fit: u32) -> NemoStatus {
     // SAFETY: forwarded from this call's contract.
     unsafe {
-        with_session(session, "nemo_session_set_fit", |s| {
-            fit_mode(fit).map_or_else(
-                |status| status,
-                |f| {
-                    s.session.set_mode(f);
-                    NemoStatus::Ok
-                },
-            )
+        with_session(session, "nemo_session_set_fit", |s| match fit_mode(fit) {
+            Ok(f) => {
+                s.session.set_mode(f);
+                NemoStatus::Ok
+            }
+            Err(status) => status,
         })
     }
 }
