@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Rust against PyTorch eager, TorchScript and ONNX Runtime on the same checkpoint, machine and
 # thread counts, one right after the other; prints the step against its roofline (nemo bench:
-# the larger of the memory floor and the compute floor), medians and ratios, and writes every
+# the larger of the memory floor and the compute floor; "in seq." is each product at its own
+# bound, one after another), medians and ratios, and writes every
 # JSON under runs/bench/. Run it on a quiet machine (nothing else on the cores).
 # Usage: scripts/bench.sh [WEIGHTS]   (default weights/nemo.pt)
 set -euo pipefail
@@ -35,14 +36,15 @@ r = load("rust-t1")
 print(f"a frame: {r['flops_per_frame'] / 1e6:.2f} MFLOP ({r['multiply_adds_per_frame'] / 1e6:.2f} M multiply-adds), "
       f"{r['weight_bytes'] / 1e6:.1f} MB of f32 weights")
 head = (f"{'case':38s} {'Rust µs':>9s} {'memory':>8s} {'compute':>8s} {'floor':>8s} {'bound':>8s} {'Rust/floor':>10s} "
-        f"{'eager/Rust':>10s} {'TS/Rust':>8s} {'ORT/Rust':>8s}")
+        f"{'in seq.':>8s} {'Rust/seq':>8s} {'eager/Rust':>10s} {'TS/Rust':>8s} {'ORT/Rust':>8s}")
 print(head)
 def row(name, r, torch=None):
     s, mem = r["step_us_median"], (r["dram_floor_us"] if r["cold"] else r["memory_floor_us"])
     ratios = (f"{torch['torch_eager_us_median'] / s:10.2f} {torch['torchscript_us_median'] / s:8.2f} "
               f"{torch['onnxruntime_us_median'] / s:8.2f}") if torch else ""
+    seq = r["sequential_floor_us"]
     print(f"{name:38s} {s:9.1f} {mem:8.1f} {r['compute_floor_us']:8.1f} {r['floor_us']:8.1f} {r['bound']:>8s} "
-          f"{s / r['floor_us']:10.2f} {ratios}")
+          f"{s / r['floor_us']:10.2f} {seq:8.1f} {s / seq:8.2f} {ratios}")
 for t in (1, 2):
     torch = load(f"torch-t{t}")
     row(f"1 avatar, {t} thread(s), f32", load(f"rust-t{t}"), torch)

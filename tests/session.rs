@@ -154,6 +154,21 @@ fn a_frame_is_13_3_million_multiply_adds() {
     assert_eq!(model().to_bf16().multiply_adds_per_frame(), want);
 }
 
+/// The products `nemo bench` holds one by one against the roofline are the whole frame: their
+/// bytes and multiply-adds add up to the model's, f32 and bf16, and they are in the order a
+/// frame runs them (the embeddings' small products first, the decoder's 512 × 1280 last).
+#[test]
+fn a_frames_products_add_up_to_the_frame() {
+    for m in [model(), model().to_bf16()] {
+        let products = m.products_per_frame();
+        assert_eq!(products.iter().map(|p| p.multiply_adds).sum::<usize>(), m.multiply_adds_per_frame());
+        assert_eq!(products.iter().map(|p| p.weight_bytes).sum::<usize>(), m.weight_bytes());
+        let first = products.first().map(|p| p.multiply_adds);
+        let last = products.last().map(|p| p.multiply_adds);
+        assert_eq!((first, last), (Some(6 * 32), Some(512 * (22 * 6 + 3))));
+    }
+}
+
 /// The session's re-entry easing on the hand-tracking demo: a raw session (easing 0) and an
 /// eased one see the same frames; they differ only on the first `REENTRY_EASING_FRAMES` frames
 /// after a hand comes back into view (the network's state is the same in both), where the

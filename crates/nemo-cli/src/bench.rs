@@ -164,8 +164,8 @@ pub fn run(args: &Args) -> Result<()> {
     let roof = Roofline::measure(
         machine.path,
         pool.as_ref(),
-        model.weight_bytes(),
-        args.batch * model.multiply_adds_per_frame(),
+        &model.products_per_frame(),
+        args.batch,
         machine.last_level_bytes(),
         args.cold,
     );
@@ -197,6 +197,12 @@ pub fn run(args: &Args) -> Result<()> {
         roof.compute_floor_us
     );
     println!("floor {floor:.1} µs ({bound}-bound); step / floor = {:.2}", step_us / floor);
+    println!(
+        "products in sequence (each at its own bound, one after another): {:.1} µs = {:.2} × the floor; step / that = {:.2}",
+        roof.sequential_floor_us,
+        roof.sequential_floor_us / floor,
+        step_us / roof.sequential_floor_us
+    );
     if let Some(path) = &args.json {
         let mut json = serde_json::json!({
             "step_us_median": step_us, "frames": args.frames,

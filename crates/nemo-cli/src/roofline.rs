@@ -2,7 +2,14 @@
 //! faster than reading its weights once (the memory floor) nor than its multiply-adds at the
 //! cores' FMA peak (the compute floor); its floor is the larger. Both are measured here, on
 //! the kernels' own instruction path and thread count, in the same run as the step.
+//!
+//! A third number says how far that floor can be reached: a frame's products run one after
+//! another (each reads the one before), so a memory-bound product cannot overlap a
+//! compute-bound one. The in-sequence floor holds each product alone against the same two
+//! limits and adds them up; it is never below the floor, and the gap between them is what no
+//! kernel can close.
 
+use nemo_core::nn::ProductCost;
 use nemo_core::tensor::kernels::Path;
 use nemo_core::tensor::probe::{fma_per_second, read_on, read_seconds};
 use serde_json::json;
@@ -36,6 +43,9 @@ pub struct Roofline {
     pub dram_floor_us: f64,
     pub dram_bytes_per_s: f64,
     pub compute_floor_us: f64,
+    /// Each product at the larger of its bytes at the memory floor's bandwidth (or DRAM's,
+    /// cold) and its multiply-adds at the FMA peak, one after the other.
+    pub sequential_floor_us: f64,
     /// Multiply-adds per second, all threads (one FMA on one f32 lane is one).
     pub fma_per_s: f64,
     /// The floors are for a cold cache (`nemo bench --cold`).
@@ -47,16 +57,19 @@ pub struct Roofline {
 const DRAM_BUFFER_LLCS: usize = 4;
 
 impl Roofline {
-    /// Measure the floors of a step that reads `weight_bytes` and runs `multiply_adds` on
-    /// `path` with `pool`'s threads (or this thread).
+    /// Measure the floors of a step of `batch` avatars that runs `products` (one avatar's;
+    /// each product reads its weights once for the whole batch) on `path` with `pool`'s
+    /// threads (or this thread).
     pub fn measure(
         path: Path,
         pool: Option<&rayon::ThreadPool>,
-        weight_bytes: usize,
-        multiply_adds: usize,
+        products: &[ProductCost],
+        batch: usize,
         last_level_bytes: usize,
         cold: bool,
     ) -> Self {
+        let weight_bytes = products.iter().map(|p| p.weight_bytes).sum::<usize>();
+        let multiply_adds = batch * products.iter().map(|p| p.multiply_adds).sum::<usize>();
         let weights_like = vec![1.0f32; weight_bytes / 4];
         let memory_floor_us = read_seconds(path, &weights_like, pool, 200) * 1e6;
         drop(weights_like);
@@ -65,6 +78,12 @@ impl Roofline {
         let dram_bytes_per_s = (dram.len() * 4) as f64 / dram_s;
         drop(dram);
         let fma_per_s = fma_per_second(path, pool, 0.1, 5);
+        let bytes_per_s =
+            if cold { dram_bytes_per_s } else { weight_bytes as f64 / (memory_floor_us * 1e-6).max(1e-12) };
+        let sequential_floor_us = products
+            .iter()
+            .map(|p| (p.weight_bytes as f64 / bytes_per_s).max((batch * p.multiply_adds) as f64 / fma_per_s) * 1e6)
+            .sum();
         Self {
             weight_bytes,
             multiply_adds,
@@ -72,6 +91,7 @@ impl Roofline {
             dram_floor_us: weight_bytes as f64 / dram_bytes_per_s * 1e6,
             dram_bytes_per_s,
             compute_floor_us: multiply_adds as f64 / fma_per_s * 1e6,
+            sequential_floor_us,
             fma_per_s,
             cold,
         }
@@ -89,6 +109,7 @@ impl Roofline {
             "floor_us": floor, "bound": bound.to_string(), "cold": self.cold,
             "memory_floor_us": self.memory_floor_us, "dram_floor_us": self.dram_floor_us,
             "dram_gb_per_s": self.dram_bytes_per_s / 1e9, "compute_floor_us": self.compute_floor_us,
+            "sequential_floor_us": self.sequential_floor_us,
             "flops_per_frame": 2 * self.multiply_adds, "multiply_adds_per_frame": self.multiply_adds,
             "fma_peak_g_per_s": self.fma_per_s / 1e9, "weight_bytes": self.weight_bytes,
         })

@@ -237,10 +237,16 @@ fn bench_writes_its_medians_for_threads_batches_and_bf16() {
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let text = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("{e}"));
         let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
-        for key in ["step_us_median", "floor_us", "frames"] {
+        for key in ["step_us_median", "floor_us", "sequential_floor_us", "frames"] {
             assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key} in {text}");
         }
         assert_eq!(v["batch"].as_u64(), Some(batch));
+        // Products one after another can be no faster than the larger of the two totals.
+        let (seq, floor) = (v["sequential_floor_us"].as_f64(), v["floor_us"].as_f64());
+        assert!(
+            seq.zip(floor).is_some_and(|(s, f)| s >= f * (1.0 - 1e-9)),
+            "in-sequence floor below the floor: {text}"
+        );
     }
 }
 

@@ -13,6 +13,7 @@ use crate::headset::{EncodedFrame, HmdFrame, Pose6, SignalEncoder, checked_frame
 use crate::skeleton::Skeleton;
 use crate::tensor::compute::Compute;
 use crate::tensor::kernels::Path;
+use crate::tensor::team::Team;
 
 /// One stream's signal side: its user's height, the encoder of the headset signal, the
 /// skeleton the body is posed on, and what happens to the network's body before it is shown
@@ -227,6 +228,9 @@ pub(crate) struct Engine<'m> {
     pub(crate) model: &'m HmdNemo,
     pub(crate) compute: Compute,
     pub(crate) pool: Option<Arc<rayon::ThreadPool>>,
+    /// One stream on several threads: helpers that spin while a frame runs (`team.rs`), in
+    /// place of the pool.
+    pub(crate) team: Option<Arc<Team>>,
     pub(crate) state: BatchState,
     pub(crate) scratch: Scratch,
     pub(crate) outputs: Vec<NetworkOutput>,
@@ -238,6 +242,7 @@ impl<'m> Engine<'m> {
             model,
             compute: Compute::serial(path),
             pool: None,
+            team: None,
             state: BatchState::new(streams),
             scratch: Scratch::new(streams),
             outputs: vec![NetworkOutput::default(); streams],
@@ -248,17 +253,25 @@ impl<'m> Engine<'m> {
         if !(1..=MAX_THREADS).contains(&threads) {
             return Err(SettingError::Threads(threads));
         }
-        self.pool = thread_pool(threads).map_err(|source| SettingError::Pool { threads, source })?;
+        if self.outputs.len() == 1 && threads > 1 {
+            self.team =
+                Some(Arc::new(Team::new(threads - 1).map_err(|source| SettingError::Team { threads, source })?));
+            self.pool = None;
+        } else {
+            self.pool = thread_pool(threads).map_err(|source| SettingError::Pool { threads, source })?;
+            self.team = None;
+        }
         self.compute = Compute::new(self.compute.path, threads);
         Ok(())
     }
 
     pub(crate) fn run(&mut self, features: &[[f32; 90]], observed: &[[bool; 2]], trace: Option<&mut Trace>) {
-        let Self { model, compute, pool, state, scratch, outputs } = self;
+        let Self { model, compute, pool, team, state, scratch, outputs } = self;
         let go = || model.step_batch(compute, features, observed, state, scratch, outputs, trace);
-        match pool {
-            Some(p) => p.install(go),
-            None => go(),
+        match (team, pool) {
+            (Some(t), _) => t.run(go),
+            (None, Some(p)) => p.install(go),
+            (None, None) => go(),
         }
     }
 }

@@ -8,8 +8,8 @@ use std::path::Path;
 use super::{EMBED, ENCODER_LAYERS, FEATURES, FEED_FORWARD, FORECAST, HEADS, HIDDEN, INPUTS, OUTPUT};
 use crate::checkpoint::{CheckpointError, load_weights};
 use crate::nn::{
-    EncoderLayer, EncoderScratch, GruCell, GruScratch, LEAKY_RELU_SLOPE, Linear, Scope, WeightError, WeightStore,
-    leaky_relu_in_place,
+    EncoderLayer, EncoderScratch, GruCell, GruScratch, LEAKY_RELU_SLOPE, Linear, ProductCost, Scope, WeightError,
+    WeightStore, leaky_relu_in_place,
 };
 use crate::tensor::compute::Compute;
 use crate::tensor::math::tanh;
@@ -280,6 +280,21 @@ impl HmdNemo {
             + self.decoder2.multiply_adds(1)
     }
 
+    /// One stream's frame (after its first) as the products it runs, in order; they add up to
+    /// `weight_bytes` and `multiply_adds_per_frame`. A frame is a chain: the GRUs' inputs are
+    /// the embeddings, the encoder's the GRUs' states, TAMT's and the decoder's the encoder's
+    /// tokens, so no product can start before the one it reads has finished.
+    pub fn products_per_frame(&self) -> Vec<ProductCost> {
+        let mut all: Vec<ProductCost> = self.embed.iter().flatten().map(|l| l.cost(1)).collect();
+        all.extend(self.gru.iter().flat_map(|g| g.costs(1)));
+        all.extend(self.encoder.iter().flat_map(|l| l.costs(1, INPUTS)));
+        for t in &self.tamt {
+            all.extend([&t.base0, &t.base2, &t.to_token, &t.forecaster0, &t.forecaster2].map(|l| l.cost(1)));
+        }
+        all.extend([self.decoder0.cost(1), self.decoder2.cost(1)]);
+        all
+    }
+
     /// The same network with every matrix rounded to bf16 (biases, LayerNorm and learned
     /// tokens stay f32): half the bytes per frame; error against f32 in BENCHMARKS.md.
     pub fn to_bf16(&self) -> Self {
@@ -412,7 +427,7 @@ impl HmdNemo {
         if c.threads > 1 {
             let half = Compute::new(c.path, c.threads / 2);
             let rest = Compute::new(c.path, c.threads - c.threads / 2);
-            rayon::join(
+            crate::tensor::team::join(
                 || self.tamt[0].step(&half, tokens, 1, n, s0, pending0),
                 || self.tamt[1].step(&rest, tokens, 2, n, s1, pending1),
             );

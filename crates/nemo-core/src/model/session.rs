@@ -65,6 +65,8 @@ pub enum SettingError {
     Threads(usize),
     #[error("cannot start a pool of {threads} threads: {source}")]
     Pool { threads: usize, source: rayon::ThreadPoolBuildError },
+    #[error("cannot start {threads} threads for one stream: {source}")]
+    Team { threads: usize, source: std::io::Error },
     #[error("re-entry easing over {0} frames: must be from 0 (off) to {MAX_REENTRY_EASING_FRAMES}")]
     ReentryEasing(u32),
     #[error("output smoothing at strength {0}: must be from 0 (off) to 1")]

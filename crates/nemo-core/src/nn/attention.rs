@@ -65,6 +65,11 @@ impl MultiheadAttention {
         Self { in_proj: self.in_proj.to_bf16(), out_proj: self.out_proj.to_bf16(), heads: self.heads, d: self.d }
     }
 
+    /// The input and output projections over `rows` tokens.
+    pub fn costs(&self, rows: usize) -> [super::ProductCost; 2] {
+        [self.in_proj.cost(rows), self.out_proj.cost(rows)]
+    }
+
     /// Multiply-adds of the input and output projections over `rows` tokens.
     pub fn multiply_adds(&self, rows: usize) -> usize {
         self.in_proj.multiply_adds(rows) + self.out_proj.multiply_adds(rows)

@@ -85,6 +85,19 @@ impl EncoderLayer {
             + 2 * sequences * tokens * tokens * d
     }
 
+    /// One layer's products over `sequences` × `tokens`, in the order they run: the attention's
+    /// projections, its scores and weighted values (no weights), the feed-forward pair, and
+    /// the layer norms' parameters (read, no multiply-adds). They add up to `multiply_adds`
+    /// and `weight_bytes`.
+    pub fn costs(&self, sequences: usize, tokens: usize) -> [super::ProductCost; 6] {
+        let rows = sequences * tokens;
+        let d = self.linear2.outputs();
+        let [in_proj, out_proj] = self.self_attn.costs(rows);
+        let scores = super::ProductCost { weight_bytes: 0, multiply_adds: 2 * sequences * tokens * tokens * d };
+        let norms = super::ProductCost { weight_bytes: 4 * 4 * d, multiply_adds: 0 };
+        [in_proj, scores, out_proj, self.linear1.cost(rows), self.linear2.cost(rows), norms]
+    }
+
     pub fn weight_bytes(&self) -> usize {
         self.self_attn.weight_bytes()
             + self.linear1.weight_bytes()

@@ -93,6 +93,11 @@ impl GruCell {
         self.ih.weight_bytes() + self.hh.weight_bytes()
     }
 
+    /// The two gate products of one step of `rows` rows.
+    pub fn costs(&self, rows: usize) -> [super::ProductCost; 2] {
+        [self.ih.cost(rows), self.hh.cost(rows)]
+    }
+
     /// Multiply-adds of one step of `rows` rows (the gate products; the gates' own arithmetic
     /// is not FMA work and not counted).
     pub fn multiply_adds(&self, rows: usize) -> usize {

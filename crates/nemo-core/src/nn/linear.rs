@@ -61,6 +61,11 @@ impl Linear {
         self.packed.weight_bytes()
     }
 
+    /// The product over `tokens` rows: its weights' bytes and multiply-adds.
+    pub fn cost(&self, tokens: usize) -> super::ProductCost {
+        super::ProductCost { weight_bytes: self.weight_bytes(), multiply_adds: self.multiply_adds(tokens) }
+    }
+
     /// Multiply-adds of one product over `tokens` rows, for the compute floor.
     pub fn multiply_adds(&self, tokens: usize) -> usize {
         tokens * self.inputs() * self.outputs()

@@ -16,3 +16,12 @@ pub use gru::{GruCell, GruScratch};
 pub use layer_norm::LayerNorm;
 pub use linear::Linear;
 pub use weights::{Scope, WeightError, WeightStore};
+
+/// What one product of a frame costs: the bytes of weights it reads and its multiply-adds
+/// (one FMA on one f32 lane is one). The roofline holds a frame's products against the
+/// memory bandwidth and the FMA peak one by one (`nemo bench`, DESIGN.md "Performance model").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ProductCost {
+    pub weight_bytes: usize,
+    pub multiply_adds: usize,
+}

@@ -3,8 +3,15 @@
 //! Threads split a product by whole outputs — contiguous token ranges when there are many
 //! tokens (many avatars), contiguous panel (16-output) ranges otherwise (one avatar: each
 //! thread streams its share of the weights) — and every output is still computed by one thread in the one
-//! accumulation order, so 1 and N threads give the same bits. Splitting runs on the current
-//! rayon pool with `rayon::join`, which needs no allocation.
+//! accumulation order, so 1 and N threads give the same bits. Splitting runs on the frame's
+//! [`Team`](super::team::Team) (one avatar) or the current rayon pool (many) with
+//! `team::join`, which needs no allocation.
+//!
+//! The cuts are fixed, so the same thread reads the same half of every matrix frame after
+//! frame and keeps it in its own core's caches. Halves handed out dynamically (whichever
+//! thread was free took the next piece) were measured instead: in a frame the encoder's
+//! 5-token products then ran slower on two threads than on one (0.85–0.94×, against
+//! 1.29–1.43× with fixed halves; AMD EPYC guest, in-process A/B, 2026-12-22).
 
 use std::cell::RefCell;
 use std::ops::Range;
@@ -134,7 +141,7 @@ fn split_vectors(path: Path, threads: usize, shares: &mut [Option<Share>]) {
             }
         }
         let n = shares.len();
-        rayon::join(
+        super::team::join(
             || split_vectors(path, threads / 2, &mut left[..n]),
             || split_vectors(path, threads - threads / 2, &mut right[..n]),
         );
@@ -168,7 +175,7 @@ fn split_tokens(path: Path, threads: usize, m: &PackedRef, x: &[f32], y: &mut [f
         Some(mid) if threads > 1 => {
             let (xa, xb) = x.split_at(mid * m.inputs);
             let (ya, yb) = y.split_at_mut(mid * m.outputs);
-            rayon::join(
+            super::team::join(
                 || split_tokens(path, threads / 2, m, xa, ya),
                 || split_tokens(path, threads - threads / 2, m, xb, yb),
             );
@@ -202,7 +209,7 @@ fn split_panels(
     match cut_panels(&panels, threads) {
         Some(mid) if threads > 1 => {
             let (pa, pb) = part.split_at_mut(tokens * outputs_of(m, &(panels.start..mid)).len());
-            rayon::join(
+            super::team::join(
                 || split_panels(path, threads / 2, m, x, tokens, panels.start..mid, pa),
                 || split_panels(path, threads - threads / 2, m, x, tokens, mid..panels.end, pb),
             );

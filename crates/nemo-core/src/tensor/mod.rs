@@ -15,6 +15,7 @@ pub mod packed;
 pub mod probe;
 pub mod rows;
 mod simd;
+pub mod team;
 
 /// Deterministic test inputs in [−2, 2): a small LCG, mixed signs and magnitudes.
 #[cfg(test)]
