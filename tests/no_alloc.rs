@@ -1,6 +1,7 @@
 //! "No allocation per step after the first few": a counting global allocator around
-//! `Session::step` and `SessionBatch::step`. On one thread: none at all. On a pool: rayon's
-//! job injector (each frame enters the pool once) allocates one ~1.5 KB block every 63
+//! `Session::step` and `SessionBatch::step`. A `Session`, on any number of threads (its
+//! helpers take their halves by pointer, `tensor/team.rs`): none at all. A batch on a pool:
+//! rayon's job injector (each frame enters the pool once) allocates one ~1.5 KB block every 63
 //! frames, and a worker grows its per-thread output buffer the first time a frame lands on
 //! it; nothing else, and never per frame.
 
@@ -49,12 +50,11 @@ fn frame(f: usize) -> HmdFrame {
 fn stepping_allocates_nothing_after_the_first_frames() {
     let model = HmdNemo::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights/nemo.pt"))
         .unwrap_or_else(|e| panic!("{e}"));
-    for threads in [1, 2] {
+    for threads in [1, 2, 3] {
         let mut session = Session::new(&model);
         session.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
         session.set_user_height(UserHeight::Estimate).unwrap_or_else(|e| panic!("{e}"));
-        // Warm-up: with a pool, each worker grows its own per-thread buffer the first time a
-        // frame lands on it.
+        // Warm-up: the per-thread partial-output buffer grows on the first frames.
         for f in 0..30 {
             session.step(&frame(f));
         }
@@ -63,8 +63,7 @@ fn stepping_allocates_nothing_after_the_first_frames() {
             std::hint::black_box(session.step(&frame(f)));
         }
         let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
-        let bound = if threads == 1 { 0 } else { 300 / 63 + 1 + threads };
-        assert!(n <= bound, "{threads} thread(s): {n} allocations over 300 steps of a Session (at most {bound})");
+        assert_eq!(n, 0, "{threads} thread(s): {n} allocations over 300 steps of a Session");
 
         let mut batch = SessionBatch::new(&model, 16);
         batch.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
