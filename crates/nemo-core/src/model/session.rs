@@ -49,7 +49,7 @@ pub const HEIGHT_ESTIMATE_FRAMES: usize = 60;
 /// tallest person measured. Outside it the number is a unit or input error.
 pub const USER_HEIGHT_RANGE_M: (f32, f32) = (0.5, 2.6);
 
-/// The most threads a session or batch accepts (a pool of its own per session).
+/// The most threads a session or batch accepts (its own helpers or pool per session).
 pub const MAX_THREADS: usize = 256;
 
 /// The longest time between two frames `Session::step_at` carries the stream across [s];
@@ -130,9 +130,11 @@ impl<'m> Session<'m> {
         self.signal.stream.shown = shown;
     }
 
-    /// Split each frame's products over `threads` threads (a pool of its own; 1, the
-    /// default, runs on the caller's thread). Results are the same bits at any count. 0 or
-    /// more than [`MAX_THREADS`] is an error.
+    /// Split each frame's products over `threads` threads: the caller's and `threads − 1`
+    /// helpers of the session's own, which spin while a frame runs and sleep between frames
+    /// ([`Team`](crate::tensor::team::Team)); 1, the default, runs on the caller's thread
+    /// alone. Results are the same bits at any count. 0 or more than [`MAX_THREADS`] is an
+    /// error.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), SettingError> {
         self.engine.set_threads(threads)
     }
