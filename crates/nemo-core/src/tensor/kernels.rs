@@ -178,9 +178,20 @@ mod tests {
     #[test]
     fn tiled_products_are_the_written_out_chains() {
         for inputs in [1, 3, 6, 16, 17, 40, 128, 256] {
-            for (outputs, tokens) in
-                [(1, 1), (7, 3), (16, 1), (17, 5), (33, 4), (48, 9), (135, 2), (64, 13), (130, 7), (200, 1), (40, 26)]
-            {
+            for (outputs, tokens) in [
+                (1, 1),
+                (7, 3),
+                (16, 1),
+                (17, 5),
+                (33, 4),
+                (48, 9),
+                (135, 2),
+                (64, 13),
+                (130, 7),
+                (200, 1),
+                (520, 1),
+                (40, 26),
+            ] {
                 let (w, x, bias) = (data(outputs * inputs, 7), data(tokens * inputs, 8), data(outputs, 9));
                 for path in Path::available() {
                     let mut y = vec![f32::NAN; tokens * outputs];

@@ -19,8 +19,9 @@ use super::kernels::LANES;
 use super::packed::PackedRef;
 use super::simd::{Lanes16, Scalar16, WeightElem};
 
-/// One tile: panels `p0..p0 + P`, tokens `t0..t0 + MT`, over all inputs; with `prefetch`
-/// > 0 each weight load also asks the cache for the line that many elements further on.
+/// One tile: panels `p0 + i · stride` for i < `P`, tokens `t0..t0 + MT`, over all inputs; with
+/// `prefetch` > 0 each weight load also asks the cache for the line that many elements
+/// further on.
 ///
 /// # Safety
 /// `w` holds those panels of `inputs` (`W::INPUTS` per element) × 16 and `x` those tokens of
@@ -31,6 +32,7 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const
     inputs: usize,
     x: &[f32],
     p0: usize,
+    stride: usize,
     t0: usize,
     prefetch: usize,
 ) -> [[V; P]; MT] {
@@ -51,7 +53,7 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const
         for j in 0..steps {
             if prefetch > 0 {
                 for p in 0..P {
-                    V::prefetch(wp.wrapping_add((p * steps + j) * LANES + prefetch));
+                    V::prefetch(wp.wrapping_add((p * stride * steps + j) * LANES + prefetch));
                 }
             }
             if V::WIDEN_PER_PANEL {
@@ -59,7 +61,7 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const
                 // P bf16 pairs widened at once (2·P vectors) beside P·MT accumulators spilled
                 // on 16 ymm registers (AVX2: 12.5 → ~30 G multiply-adds/s, one token).
                 for p in 0..P {
-                    let wv = W::load::<V>(wp.add((p * steps + j) * LANES));
+                    let wv = W::load::<V>(wp.add((p * stride * steps + j) * LANES));
                     // Inputs W::INPUTS·j, then the next (a bf16 pair): each chain in input order.
                     for (h, w) in wv.iter().enumerate().take(W::INPUTS) {
                         let k = j * W::INPUTS + h;
@@ -75,7 +77,7 @@ unsafe fn tile<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const
             }
             let mut wv = [[V::zero(); P]; 2];
             for p in 0..P {
-                let [a, b] = W::load(wp.add((p * steps + j) * LANES));
+                let [a, b] = W::load(wp.add((p * stride * steps + j) * LANES));
                 wv[0][p] = a;
                 wv[1][p] = b;
             }
@@ -104,15 +106,16 @@ pub(crate) struct Out<'a> {
     pub first_row: usize,
 }
 
-/// Add the bias and write a tile's valid outputs.
+/// Add the bias and write a tile's valid outputs (panel i of the tile is `p0 + i · stride`).
 ///
 /// # Safety
-/// The CPU has `V`'s features; `out` covers panels `p0..p0 + P` (asserted by the caller).
+/// The CPU has `V`'s features; `out` covers those panels (asserted by the caller).
 #[inline(always)]
 unsafe fn finish<V: Lanes16, const P: usize, const MT: usize>(
     acc: &[[V; P]; MT],
     m: &PackedRef,
     p0: usize,
+    stride: usize,
     t0: usize,
     out: &mut Out,
 ) {
@@ -120,7 +123,7 @@ unsafe fn finish<V: Lanes16, const P: usize, const MT: usize>(
     unsafe {
         for (t, row) in acc.iter().enumerate() {
             for (p, a) in row.iter().enumerate() {
-                let o = (p0 + p) * LANES;
+                let o = (p0 + p * stride) * LANES;
                 let v = V::add(*a, V::load(m.bias.as_ptr().add(o)));
                 let at = (t0 + t) * out.token_stride + (o - out.first_row);
                 if o + LANES <= m.outputs {
@@ -154,14 +157,51 @@ unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize,
     unsafe {
         let mut p = panels.start;
         while p + P <= panels.end {
-            let acc = tile::<V, W, P, MT, K>(w, m.inputs, x, p, t0, prefetch);
-            finish::<V, P, MT>(&acc, m, p, t0, out);
+            let acc = tile::<V, W, P, MT, K>(w, m.inputs, x, p, 1, t0, prefetch);
+            finish::<V, P, MT>(&acc, m, p, 1, t0, out);
             p += P;
         }
         while p < panels.end {
-            let acc = tile::<V, W, 1, MT, K>(w, m.inputs, x, p, t0, 0);
-            finish::<V, 1, MT>(&acc, m, p, t0, out);
+            let acc = tile::<V, W, 1, MT, K>(w, m.inputs, x, p, 1, t0, 0);
+            finish::<V, 1, MT>(&acc, m, p, 1, t0, out);
             p += 1;
+        }
+    }
+}
+
+/// A lone token over panels `panels`, `P` panels a tile taken a quarter (for P = 4) of the
+/// range apart: tile i reads panels `start + i`, `start + q + i`, … with q = len / P, so its P
+/// weight streams each run on through q consecutive panels (panels are contiguous in memory)
+/// instead of stopping after one. The rest, fewer than P panels, one at a time.
+///
+/// Why (`V::LONG_STREAMS`, AVX2): from L3, 4-panel tiles over neighbouring panels read their
+/// weights at 24–31 GB/s (f32) and 14–26 GB/s (bf16), against 48–56 GB/s for a plain read in
+/// four streams on the same AMD EPYC (rings of 17 MB of one shape): each tile started four new
+/// streams of 8–20 KB for the hardware prefetcher to find again. A whole frame, in-process
+/// A/B: one thread 5.6–6.0 % (f32) and 5.1–6.4 % (bf16) faster, two threads 2.3 % and 1.5 %.
+/// Each output's chain is the same, so are the bits.
+///
+/// # Safety
+/// As `tile`, for every panel in `panels`.
+#[inline(always)]
+unsafe fn run_lone_token<V: Lanes16, W: WeightElem, const P: usize>(
+    w: &[W],
+    m: &PackedRef,
+    x: &[f32],
+    panels: &Range<usize>,
+    out: &mut Out,
+) {
+    // SAFETY: forwarded contract.
+    unsafe {
+        let q = panels.len() / P;
+        for i in 0..q {
+            let p = panels.start + i;
+            let acc = tile::<V, W, P, 1, 0>(w, m.inputs, x, p, q, 0, 0);
+            finish::<V, P, 1>(&acc, m, p, q, 0, out);
+        }
+        for p in panels.start + P * q..panels.end {
+            let acc = tile::<V, W, 1, 1, 0>(w, m.inputs, x, p, 1, 0, 0);
+            finish::<V, 1, 1>(&acc, m, p, 1, 0, out);
         }
     }
 }
@@ -196,6 +236,7 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
     // SAFETY: the asserts above cover every panel and token a tile touches.
     unsafe {
         match (tokens, m.inputs) {
+            (1, _) if V::LONG_STREAMS => run_lone_token::<V, W, P1>(w, m, x, &panels, out),
             (1, _) => run_tokens::<V, W, P1, 1, 0>(w, m, x, 0, &panels, out, 0),
             (_, 128) => many_tokens::<V, W, P1, PM, MT, 128>(w, m, x, tokens, panels, out),
             (_, 256) => many_tokens::<V, W, P1, PM, MT, 256>(w, m, x, tokens, panels, out),

@@ -50,6 +50,10 @@ pub(crate) trait Lanes16: Copy {
     const WIDEN_PER_PANEL: bool = false;
     /// f32 tokens from which a product's tiles prefetch the next panel group (`matmul.rs`).
     const PREFETCH_FROM_TOKENS: usize = 8;
+    /// Whether a lone token's tiles take their panels a quarter of the range apart, so that
+    /// each weight stream runs on (`matmul.rs`, `run_lone_token`). Measured on AVX2 only; the
+    /// AVX-512 tiles keep the layout their 1.05× was measured with.
+    const LONG_STREAMS: bool = false;
     /// # Safety (all methods)
     /// The CPU has this path's features; pointers cover 16 elements.
     unsafe fn zero() -> Self;
@@ -145,6 +149,7 @@ mod x86 {
         // weights): f32 one thread 850–910 → 600–810 µs over three interleaved rounds on the
         // AMD EPYC (Zen 3, a noisy shared L3).
         const PREFETCH_FROM_TOKENS: usize = 4;
+        const LONG_STREAMS: bool = true;
         #[inline(always)]
         unsafe fn sum_tree(self) -> f32 {
             // SAFETY: AVX checked by the caller. Lanes 0–7 plus lanes 8–15, then the rest.
