@@ -254,8 +254,13 @@ impl<'m> Engine<'m> {
             return Err(SettingError::Threads(threads));
         }
         if self.outputs.len() == 1 && threads > 1 {
-            self.team =
-                Some(Arc::new(Team::new(threads - 1).map_err(|source| SettingError::Team { threads, source })?));
+            // Helpers beyond the cores this process may use would spin where the frame's own
+            // threads need to run (3 threads on 2 cores: 84 ms a frame). The cuts still follow
+            // `threads`, so the bits do not depend on the cores; halves no helper is free for
+            // run on the thread that made them.
+            let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+            let helpers = threads.min(cores) - 1;
+            self.team = Some(Arc::new(Team::new(helpers).map_err(|source| SettingError::Team { threads, source })?));
             self.pool = None;
         } else {
             self.pool = thread_pool(threads).map_err(|source| SettingError::Pool { threads, source })?;
@@ -272,6 +277,29 @@ impl<'m> Engine<'m> {
             (Some(t), _) => t.run(go),
             (None, Some(p)) => p.install(go),
             (None, None) => go(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// More threads than cores gives a team of one helper fewer than the cores (more would
+    /// spin where the frame's own threads must run: 3 threads on 2 cores took 84 ms a frame),
+    /// while the products are still cut for the threads asked for (the same bits).
+    #[test]
+    fn a_stream_never_has_more_helpers_than_cores() {
+        let model = HmdNemo::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/nemo.pt"))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+        for threads in [2, 3, 8, MAX_THREADS] {
+            let mut engine = Engine::new(&model, Path::detect(), 1);
+            engine.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
+            let helpers = engine.team.as_ref().map(|t| t.helpers());
+            assert_eq!(helpers, Some(threads.min(cores) - 1), "{threads} threads on {cores} cores");
+            assert_eq!(engine.compute.threads, threads);
+            assert!(engine.pool.is_none());
         }
     }
 }

@@ -8,8 +8,9 @@
 //!
 //! Which thread computes a half changes no bits: the halves are cut as before (`compute.rs`)
 //! and each output is still computed by one thread in one order. Outside [`Team::run`] — a
-//! batch of avatars inside a rayon pool, or a helper's own nested split — [`join`] falls
-//! back to `rayon::join` or to running both halves in turn.
+//! batch of avatars inside a rayon pool — [`join`] is `rayon::join`; with no helper free (a
+//! team has at most one helper fewer than the cores, `Engine::set_threads`) both halves run
+//! in turn.
 
 // A job on the owner's stack handed to another thread by pointer: what scoped threads do,
 // without a spawn per job. Sound because the owner waits for DONE before its frame returns.
@@ -30,9 +31,11 @@ const READY: u8 = 2;
 const DONE: u8 = 3;
 const STOP: u8 = 4;
 
-/// Spins of the waiting owner before it yields its core: a helper that was descheduled (more
-/// threads than cores) must not be waited for by burning the core it needs.
-const SPINS_BEFORE_YIELD: u32 = 1 << 14;
+/// Spins (about 20 µs) before a waiting thread — the owner waiting for a half, a helper waiting
+/// for the next — starts yielding its core at each look: where other threads need the cores
+/// (an engine's render thread, more threads than cores), a frame's threads must not keep
+/// them by spinning.
+const SPINS_BEFORE_YIELD: u32 = 1 << 10;
 
 /// A type-erased `FnOnce` on the owner's stack: valid until the owner sees DONE.
 #[derive(Clone, Copy)]
@@ -117,6 +120,11 @@ impl Team {
         Ok(Self { shared, threads })
     }
 
+    /// How many helper threads the team has.
+    pub fn helpers(&self) -> usize {
+        self.threads.len()
+    }
+
     /// Runs `f` (one frame) on this thread with the helpers awake: every [`join`] inside it
     /// may hand its second half to an idle helper.
     pub fn run<R>(&self, f: impl FnOnce() -> R) -> R {
@@ -153,9 +161,11 @@ fn helper(shared: &Shared, index: usize) {
     let _ = slot.thread.set(thread::current());
     // A job's own splits may use the other helpers.
     CURRENT.with(|c| c.set(shared));
+    let mut spins = 0u32;
     loop {
         match slot.state.load(Ordering::Acquire) {
             READY => {
+                spins = 0;
                 // SAFETY: READY was stored after the job (release); the owner waits for DONE.
                 let job = unsafe { (*slot.job.get()).take() };
                 if let Some(job) = job {
@@ -165,7 +175,14 @@ fn helper(shared: &Shared, index: usize) {
                 slot.state.store(DONE, Ordering::Release);
             }
             STOP => return,
-            _ if shared.active.load(Ordering::Relaxed) > 0 => std::hint::spin_loop(),
+            _ if shared.active.load(Ordering::Relaxed) > 0 => {
+                spins = spins.saturating_add(1);
+                if spins < SPINS_BEFORE_YIELD {
+                    std::hint::spin_loop();
+                } else {
+                    thread::yield_now();
+                }
+            }
             _ => {
                 // Between frames: park. `sleeping` is set before the last look, and wakers set
                 // their flag before they look at `sleeping` (both SeqCst), so a wake is never lost.
@@ -177,6 +194,7 @@ fn helper(shared: &Shared, index: usize) {
                     thread::park();
                 }
                 slot.sleeping.store(false, Ordering::SeqCst);
+                spins = 0;
             }
         }
     }
@@ -197,7 +215,7 @@ unsafe fn call_pending<B: FnOnce() -> RB, RB>(data: *const ()) {
 }
 
 /// `(a(), b())`, `b` on an idle helper of the running frame's team where there is one;
-/// otherwise through `rayon::join` (which runs both in turn outside a pool).
+/// inside a rayon pool through `rayon::join`; otherwise one after the other.
 pub fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
 where
     A: FnOnce() -> RA + Send,
@@ -207,7 +225,8 @@ where
 {
     let team = CURRENT.with(Cell::get);
     if team.is_null() {
-        return rayon::join(a, b);
+        // Outside a pool, rayon::join would start rayon's global pool: run both in turn.
+        return if rayon::current_thread_index().is_some() { rayon::join(a, b) } else { (a(), b()) };
     }
     // SAFETY: CURRENT is set inside `Team::run`, which borrows the team, and on the team's
     // helper threads, which hold an `Arc` of it.
@@ -230,7 +249,7 @@ where
     let ra = panic::catch_unwind(AssertUnwindSafe(a));
     let mut spins = 0u32;
     while slot.state.load(Ordering::Acquire) != DONE {
-        spins += 1;
+        spins = spins.saturating_add(1);
         if spins < SPINS_BEFORE_YIELD {
             std::hint::spin_loop();
         } else {
