@@ -175,28 +175,29 @@ fn helper(shared: &Shared, index: usize) {
                 slot.state.store(DONE, Ordering::Release);
             }
             STOP => return,
-            _ if shared.active.load(Ordering::Relaxed) > 0 => {
-                spins = spins.saturating_add(1);
-                if spins < SPINS_BEFORE_YIELD {
-                    std::hint::spin_loop();
-                } else {
-                    thread::yield_now();
-                }
-            }
+            _ if shared.active.load(Ordering::Relaxed) > 0 => wait_a_little(&mut spins),
             _ => {
                 // Between frames: park. `sleeping` is set before the last look, and wakers set
                 // their flag before they look at `sleeping` (both SeqCst), so a wake is never lost.
                 slot.sleeping.store(true, Ordering::SeqCst);
-                if slot.state.load(Ordering::SeqCst) != READY
-                    && slot.state.load(Ordering::SeqCst) != STOP
-                    && shared.active.load(Ordering::SeqCst) == 0
-                {
+                let state = slot.state.load(Ordering::SeqCst);
+                if state != READY && state != STOP && shared.active.load(Ordering::SeqCst) == 0 {
                     thread::park();
                 }
                 slot.sleeping.store(false, Ordering::SeqCst);
                 spins = 0;
             }
         }
+    }
+}
+
+/// One look's wait: a spin for the first `SPINS_BEFORE_YIELD` looks, then a yield of the core.
+fn wait_a_little(spins: &mut u32) {
+    *spins = spins.saturating_add(1);
+    if *spins < SPINS_BEFORE_YIELD {
+        std::hint::spin_loop();
+    } else {
+        thread::yield_now();
     }
 }
 
@@ -249,12 +250,7 @@ where
     let ra = panic::catch_unwind(AssertUnwindSafe(a));
     let mut spins = 0u32;
     while slot.state.load(Ordering::Acquire) != DONE {
-        spins = spins.saturating_add(1);
-        if spins < SPINS_BEFORE_YIELD {
-            std::hint::spin_loop();
-        } else {
-            thread::yield_now();
-        }
+        wait_a_little(&mut spins);
     }
     slot.state.store(IDLE, Ordering::Release);
     let rb = pending.result.take();
