@@ -191,6 +191,10 @@ mod tests {
                 (200, 1),
                 (520, 1),
                 (40, 26),
+                (48, 2),
+                (80, 3),
+                (96, 4),
+                (520, 4),
             ] {
                 let (w, x, bias) = (data(outputs * inputs, 7), data(tokens * inputs, 8), data(outputs, 9));
                 for path in Path::available() {
@@ -216,7 +220,9 @@ mod tests {
     #[test]
     fn bf16_weights_are_the_widened_f32_weights() {
         use crate::tensor::packed::{PackedMatrix, bf16_to_f32, f32_to_bf16};
-        for (inputs, outputs, tokens) in [(40, 37, 6), (41, 37, 1), (3, 20, 13), (1, 16, 2), (255, 64, 12)] {
+        for (inputs, outputs, tokens) in
+            [(40, 37, 6), (41, 37, 1), (3, 20, 13), (1, 16, 2), (255, 64, 12), (41, 48, 3), (40, 80, 4), (255, 33, 2)]
+        {
             let w = data(outputs * inputs, 10);
             let widened: Vec<f32> = w.iter().map(|v| bf16_to_f32(f32_to_bf16(*v))).collect();
             let (x, bias) = (data(tokens * inputs, 11), data(outputs, 12));

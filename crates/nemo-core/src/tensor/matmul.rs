@@ -238,10 +238,71 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
         match (tokens, m.inputs) {
             (1, _) if V::LONG_STREAMS => run_lone_token::<V, W, P1>(w, m, x, &panels, out),
             (1, _) => run_tokens::<V, W, P1, 1, 0>(w, m, x, 0, &panels, out, 0),
+            (2, 128) if V::LONG_STREAMS => two_tokens_for::<V, W, 128>(w, m, x, &panels, out),
+            (2, 256) if V::LONG_STREAMS => two_tokens_for::<V, W, 256>(w, m, x, &panels, out),
+            (2, 512) if V::LONG_STREAMS => two_tokens_for::<V, W, 512>(w, m, x, &panels, out),
+            (2, _) if V::LONG_STREAMS => two_tokens_for::<V, W, 0>(w, m, x, &panels, out),
             (_, 128) => many_tokens::<V, W, P1, PM, MT, 128>(w, m, x, tokens, panels, out),
             (_, 256) => many_tokens::<V, W, P1, PM, MT, 256>(w, m, x, tokens, panels, out),
             (_, 512) => many_tokens::<V, W, P1, PM, MT, 512>(w, m, x, tokens, panels, out),
             _ => many_tokens::<V, W, P1, PM, MT, 0>(w, m, x, tokens, panels, out),
+        }
+    }
+}
+
+/// Two tokens (two avatars stepped together) in tiles of `P` panels a `P`-th of the range
+/// apart, as `run_lone_token` takes four: `P` weight streams that run on, each weight feeding
+/// two FMAs. The panels left over, one at a time. `K` as in `tile`.
+///
+/// Why (`V::LONG_STREAMS`, AVX2): `many_tokens`' one-panel tiles read one stream at a time,
+/// and a lone stream from L3 runs at 22–35 GB/s on the AMD EPYC; two FMAs per weight cannot
+/// hide that. Two avatars took 1.87× one (one thread, f32: 1177 against 629 µs a frame). Per
+/// product, alternated with the one-panel tiles in one process (rings of 17 MB of one shape,
+/// 768 × 256, 768 × 128, 512 × 1280, 256 × 512, 512 × 256): f32 in 3-panel tiles 0.63–0.68 of
+/// the time (2-panel 0.72–0.76, a one-panel tile with prefetch 0.68–0.76); bf16, which widens
+/// each panel's weights in registers, in 2-panel tiles 0.64–0.73 (3-panel 1.15–1.17). Three
+/// and four tokens kept their one-panel tiles: 2 × 3 and 2 × 2 tiles were 1.13–1.78× slower.
+///
+/// # Safety
+/// As `matmul_panels`, whose asserts cover every tile.
+#[inline(always)]
+unsafe fn two_tokens<V: Lanes16, W: WeightElem, const K: usize, const P: usize>(
+    w: &[W],
+    m: &PackedRef,
+    x: &[f32],
+    panels: &Range<usize>,
+    out: &mut Out,
+) {
+    // SAFETY: forwarded contract.
+    unsafe {
+        let q = panels.len() / P;
+        for i in 0..q {
+            let p = panels.start + i;
+            let acc = tile::<V, W, P, 2, K>(w, m.inputs, x, p, q, 0, 0);
+            finish::<V, P, 2>(&acc, m, p, q, 0, out);
+        }
+        run_tokens::<V, W, 1, 2, K>(w, m, x, 0, &(panels.start + P * q..panels.end), out, 0);
+    }
+}
+
+/// `two_tokens` with the panels per tile for `W`: three for f32, two for bf16 pairs.
+///
+/// # Safety
+/// As `two_tokens`.
+#[inline(always)]
+unsafe fn two_tokens_for<V: Lanes16, W: WeightElem, const K: usize>(
+    w: &[W],
+    m: &PackedRef,
+    x: &[f32],
+    panels: &Range<usize>,
+    out: &mut Out,
+) {
+    // SAFETY: forwarded contract.
+    unsafe {
+        if W::INPUTS == 1 {
+            two_tokens::<V, W, K, 3>(w, m, x, panels, out)
+        } else {
+            two_tokens::<V, W, K, 2>(w, m, x, panels, out)
         }
     }
 }

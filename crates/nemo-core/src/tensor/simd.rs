@@ -147,8 +147,9 @@ mod x86 {
         const WIDEN_PER_PANEL: bool = true;
         // One frame's five encoder tokens (a one-panel tile of 5 tokens, one stream of
         // weights): f32 one thread 850–910 → 600–810 µs over three interleaved rounds on the
-        // AMD EPYC (Zen 3, a noisy shared L3).
-        const PREFETCH_FROM_TOKENS: usize = 4;
+        // AMD EPYC (Zen 3, a noisy shared L3). From 3 (not 4): three f32 tokens (three
+        // avatars) 0.65–0.76 of the time per product, alternated in one process.
+        const PREFETCH_FROM_TOKENS: usize = 3;
         const LONG_STREAMS: bool = true;
         #[inline(always)]
         unsafe fn sum_tree(self) -> f32 {

@@ -296,12 +296,18 @@ mod tests {
     #[test]
     fn nested_splits_use_every_helper() {
         let team = team(3);
-        let (left, right) = team.run(|| {
-            join(
-                || join(|| thread::current().id(), || thread::current().id()),
-                || join(|| thread::current().id(), || thread::current().id()),
-            )
-        });
+        // Each quarter waits (up to 5 s) until all four have started: a quarter that finished
+        // at once would free its helper for another quarter, and three threads would be right.
+        let started = AtomicUsize::new(0);
+        let quarter = || {
+            started.fetch_add(1, Ordering::SeqCst);
+            let t = std::time::Instant::now();
+            while started.load(Ordering::SeqCst) < 4 && t.elapsed() < Duration::from_secs(5) {
+                thread::yield_now();
+            }
+            thread::current().id()
+        };
+        let (left, right) = team.run(|| join(|| join(quarter, quarter), || join(quarter, quarter)));
         let mut ids = vec![left.0, left.1, right.0, right.1];
         ids.sort_by_key(|id| format!("{id:?}"));
         ids.dedup();
