@@ -4,6 +4,7 @@
 //! `decoder.{0,2}`).
 
 use std::path::Path;
+use std::sync::Arc;
 
 use super::{EMBED, ENCODER_LAYERS, FEATURES, FEED_FORWARD, FORECAST, HEADS, HIDDEN, INPUTS, OUTPUT};
 use crate::checkpoint::{CheckpointError, load_weights};
@@ -11,8 +12,10 @@ use crate::nn::{
     EncoderLayer, EncoderScratch, GruCell, GruScratch, LEAKY_RELU_SLOPE, Linear, ProductCost, Scope, WeightError,
     WeightStore, leaky_relu_in_place,
 };
+use crate::tensor::arena::WeightArena;
 use crate::tensor::compute::Compute;
 use crate::tensor::math::tanh;
+use crate::tensor::packed::{PackedMatrix, share_one_buffer};
 
 /// Feature groups of one input and the width of each group's embedding.
 const GROUPS: [(usize, usize); 4] = [(0, 6), (6, 9), (9, 15), (15, 18)];
@@ -201,9 +204,34 @@ impl HmdNemo {
 
     pub fn from_store(store: &WeightStore) -> Result<Self, LoadError> {
         let root = store.root();
-        let model = Self::build(&root);
+        let mut model = Self::build(&root);
         store.finish()?;
+        model.share_one_buffer();
         Ok(model)
+    }
+
+    /// Every matrix's weights moved into one buffer on huge pages, in a frame's reading
+    /// order (`tensor/arena.rs`: where the weights come from DRAM, a frame no longer walks
+    /// the page tables five thousand times).
+    fn share_one_buffer(&mut self) -> Arc<WeightArena> {
+        share_one_buffer(&mut self.matrices_mut())
+    }
+
+    /// Every packed matrix, in a frame's reading order.
+    fn matrices_mut(&mut self) -> Vec<&mut PackedMatrix> {
+        let mut all: Vec<&mut PackedMatrix> = Vec::new();
+        all.extend(self.embed.iter_mut().flatten().map(Linear::packed_mut));
+        all.extend(self.init_hidden.iter_mut().map(Linear::packed_mut));
+        all.extend(self.gru.iter_mut().flat_map(GruCell::matrices_mut));
+        all.extend(self.encoder.iter_mut().flat_map(EncoderLayer::matrices_mut));
+        for t in &mut self.tamt {
+            all.extend(
+                [&mut t.base0, &mut t.base2, &mut t.to_token, &mut t.forecaster0, &mut t.forecaster2]
+                    .map(Linear::packed_mut),
+            );
+        }
+        all.extend([self.decoder0.packed_mut(), self.decoder2.packed_mut()]);
+        all
     }
 
     fn build(root: &Scope) -> Self {
@@ -299,7 +327,7 @@ impl HmdNemo {
     /// tokens stay f32): half the bytes per frame; error against f32 in BENCHMARKS.md.
     pub fn to_bf16(&self) -> Self {
         let bf = |l: &Linear| l.to_bf16();
-        Self {
+        let mut model = Self {
             embed: self.embed.iter().map(|g| std::array::from_fn(|k| bf(&g[k]))).collect(),
             init_hidden: self.init_hidden.iter().map(bf).collect(),
             gru: self.gru.iter().map(GruCell::to_bf16).collect(),
@@ -318,7 +346,9 @@ impl HmdNemo {
                 .collect(),
             decoder0: bf(&self.decoder0),
             decoder2: bf(&self.decoder2),
-        }
+        };
+        model.share_one_buffer();
+        model
     }
 
     /// One frame of `n` streams at once: features [n][5 × 18] and each stream's observed
@@ -452,6 +482,37 @@ impl HmdNemo {
             t.gru_input = s.x.clone();
             t.hidden = state.hidden.clone();
             t.next_token = state.pending.clone();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A loaded model's matrices, f32 and bf16, are all read from one buffer and hold the
+    /// values they were packed with.
+    #[test]
+    fn every_matrix_reads_from_one_buffer() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/nemo.pt");
+        let store = load_weights(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut packed = HmdNemo::build(&store.root());
+        for bf16 in [false, true] {
+            let mut own = if bf16 { packed.to_bf16() } else { packed.clone() };
+            // `to_bf16` shares its own buffer; a fresh copy of each matrix owns its words again.
+            let mut moved = own.clone();
+            let arena = moved.share_one_buffer();
+            let before = own.matrices_mut();
+            assert_eq!(before.len(), 4 * INPUTS + INPUTS + 2 * INPUTS + 4 * ENCODER_LAYERS + 10 + 2);
+            for (m, want) in moved.matrices_mut().into_iter().zip(before) {
+                assert!(m.is_in(&arena), "bf16 {bf16}: a matrix outside the buffer");
+                assert_eq!(*m, *want, "bf16 {bf16}: a matrix changed on the move");
+            }
+        }
+        let loaded = HmdNemo::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut loaded = loaded;
+        for (m, want) in loaded.matrices_mut().into_iter().zip(packed.matrices_mut()) {
+            assert_eq!(*m, *want);
         }
     }
 }

@@ -61,6 +61,11 @@ impl MultiheadAttention {
         self.out_proj.forward_tokens(c, &s.mixed[..rows * d], rows, y);
     }
 
+    /// The packed matrices in the order a step reads them.
+    pub(crate) fn matrices_mut(&mut self) -> [&mut crate::tensor::packed::PackedMatrix; 2] {
+        [self.in_proj.packed_mut(), self.out_proj.packed_mut()]
+    }
+
     pub fn to_bf16(&self) -> Self {
         Self { in_proj: self.in_proj.to_bf16(), out_proj: self.out_proj.to_bf16(), heads: self.heads, d: self.d }
     }

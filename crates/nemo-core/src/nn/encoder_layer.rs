@@ -63,6 +63,12 @@ impl EncoderLayer {
         self.norm2.forward_add_in_place(c, x, branch);
     }
 
+    /// The packed matrices in the order a step reads them.
+    pub(crate) fn matrices_mut(&mut self) -> [&mut crate::tensor::packed::PackedMatrix; 4] {
+        let [a, b] = self.self_attn.matrices_mut();
+        [a, b, self.linear1.packed_mut(), self.linear2.packed_mut()]
+    }
+
     pub fn to_bf16(&self) -> Self {
         Self {
             self_attn: self.self_attn.to_bf16(),

@@ -85,6 +85,11 @@ impl GruCell {
     }
 
     /// The same cell with bf16 weights.
+    /// The packed matrices in the order a step reads them.
+    pub(crate) fn matrices_mut(&mut self) -> [&mut crate::tensor::packed::PackedMatrix; 2] {
+        [self.ih.packed_mut(), self.hh.packed_mut()]
+    }
+
     pub fn to_bf16(&self) -> Self {
         Self { ih: self.ih.to_bf16(), hh: self.hh.to_bf16(), hidden: self.hidden }
     }

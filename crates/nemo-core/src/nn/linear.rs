@@ -28,6 +28,11 @@ impl Linear {
         Self { packed: PackedMatrix::from_rows(weight.data(), bias.data(), outputs, inputs) }
     }
 
+    /// The packed weights, to move them into a model's one buffer (`HmdNemo::load`).
+    pub(crate) fn packed_mut(&mut self) -> &mut PackedMatrix {
+        &mut self.packed
+    }
+
     /// The same layer with its weight rounded to bf16.
     pub fn to_bf16(&self) -> Self {
         Self { packed: self.packed.to_bf16() }

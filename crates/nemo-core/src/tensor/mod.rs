@@ -6,6 +6,7 @@
 //! (`math.rs`) are nemo's own, so the same input gives the same bits on every CPU, SIMD path
 //! and thread count.
 
+pub(crate) mod arena;
 pub mod compute;
 pub mod elementwise;
 pub mod kernels;

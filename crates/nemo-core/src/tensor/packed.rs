@@ -10,15 +10,54 @@
 //! move and a shift per input: fewer instructions beside the FMAs, which is what kept the
 //! bf16 product above its memory floor. An odd last input pairs with a zero.
 
+use std::sync::Arc;
+
+use super::arena::WeightArena;
 use super::kernels::LANES;
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 enum Data {
     F32(Vec<f32>),
     /// Round-to-nearest-even upper halves of the f32 weights, two inputs per u32
     /// (`panel[p][j][l] = bf16(W[16p + l, 2j]) | bf16(W[16p + l, 2j + 1]) << 16`).
     Bf16(Vec<u32>),
+    /// Either of the above moved into a model's one buffer (`arena.rs`): words
+    /// `offset..offset + len`.
+    Shared {
+        arena: Arc<WeightArena>,
+        offset: usize,
+        len: usize,
+        bf16: bool,
+    },
 }
+
+impl PartialEq for Data {
+    fn eq(&self, other: &Self) -> bool {
+        match (self.view(), other.view()) {
+            (PackedData::F32(a), PackedData::F32(b)) => a.iter().map(|v| v.to_bits()).eq(b.iter().map(|v| v.to_bits())),
+            (PackedData::Bf16(a), PackedData::Bf16(b)) => a == b,
+            _ => false,
+        }
+    }
+}
+
+impl Data {
+    fn view(&self) -> PackedData<'_> {
+        match self {
+            Data::F32(d) => PackedData::F32(d),
+            Data::Bf16(d) => PackedData::Bf16(d),
+            Data::Shared { arena, offset, len, bf16: false } => PackedData::F32(arena.f32s(*offset, *len)),
+            Data::Shared { arena, offset, len, bf16: true } => PackedData::Bf16(arena.u32s(*offset, *len)),
+        }
+    }
+
+    fn is_bf16(&self) -> bool {
+        matches!(self, Data::Bf16(_) | Data::Shared { bf16: true, .. })
+    }
+}
+
+/// Words each matrix starts on in a shared buffer: one 64-byte line.
+const LINE_WORDS: usize = 16;
 
 /// `W` [out, in] and `b` [out], packed.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,8 +128,8 @@ impl PackedMatrix {
 
     /// The same matrix with its weights rounded to bf16 (the bias stays f32).
     pub fn to_bf16(&self) -> Self {
-        let data = match &self.data {
-            Data::F32(d) => {
+        let data = match self.data.view() {
+            PackedData::F32(d) => {
                 let (inputs, pairs) = (self.inputs, self.inputs.div_ceil(2));
                 let panels = self.outputs.div_ceil(LANES);
                 let mut packed = vec![0u32; panels * pairs * LANES];
@@ -105,9 +144,9 @@ impl PackedMatrix {
                 }
                 Data::Bf16(packed)
             }
-            Data::Bf16(d) => Data::Bf16(d.clone()),
+            PackedData::Bf16(d) => Data::Bf16(d.to_vec()),
         };
-        Self { data, ..self.clone() }
+        Self { data, bias: self.bias.clone(), inputs: self.inputs, outputs: self.outputs }
     }
 
     pub fn inputs(&self) -> usize {
@@ -119,21 +158,57 @@ impl PackedMatrix {
     }
 
     pub fn view(&self) -> PackedRef<'_> {
-        let data = match &self.data {
-            Data::F32(d) => PackedData::F32(d),
-            Data::Bf16(d) => PackedData::Bf16(d),
-        };
-        PackedRef { data, bias: &self.bias, inputs: self.inputs, outputs: self.outputs }
+        PackedRef { data: self.data.view(), bias: &self.bias, inputs: self.inputs, outputs: self.outputs }
     }
 
     /// Bytes one product streams (weights as stored, f32 bias).
     pub fn weight_bytes(&self) -> usize {
-        let per = match self.data {
-            Data::F32(_) => 4,
-            Data::Bf16(_) => 2,
-        };
+        let per = if self.data.is_bf16() { 2 } else { 4 };
         per * self.inputs * self.outputs + 4 * self.outputs
     }
+
+    /// Words this matrix takes in a shared buffer, its start rounded to a line.
+    fn words_in_arena(&self) -> usize {
+        let len = match self.data.view() {
+            PackedData::F32(d) => d.len(),
+            PackedData::Bf16(d) => d.len(),
+        };
+        len.next_multiple_of(LINE_WORDS)
+    }
+
+    /// Whether this matrix's weights live in `arena`.
+    #[cfg(test)]
+    pub(crate) fn is_in(&self, arena: &Arc<WeightArena>) -> bool {
+        matches!(&self.data, Data::Shared { arena: a, .. } if Arc::ptr_eq(a, arena))
+    }
+}
+
+/// Moves every matrix's weights into one buffer, in the order given (a frame's reading order
+/// keeps the frame one walk through it), and returns the buffer. Values, and so results,
+/// are unchanged.
+pub(crate) fn share_one_buffer(matrices: &mut [&mut PackedMatrix]) -> Arc<WeightArena> {
+    let words: usize = matrices.iter().map(|m| m.words_in_arena()).sum();
+    let arena = Arc::new(WeightArena::new(words, |all| {
+        let mut at = 0;
+        for m in matrices.iter() {
+            match m.data.view() {
+                PackedData::F32(d) => all[at..at + d.len()].iter_mut().zip(d).for_each(|(w, v)| *w = v.to_bits()),
+                PackedData::Bf16(d) => all[at..at + d.len()].copy_from_slice(d),
+            }
+            at += m.words_in_arena();
+        }
+    }));
+    let mut at = 0;
+    for m in matrices.iter_mut() {
+        let (len, bf16) = match m.data.view() {
+            PackedData::F32(d) => (d.len(), false),
+            PackedData::Bf16(d) => (d.len(), true),
+        };
+        let step = m.words_in_arena();
+        m.data = Data::Shared { arena: Arc::clone(&arena), offset: at, len, bf16 };
+        at += step;
+    }
+    arena
 }
 
 #[cfg(test)]
