@@ -11,7 +11,7 @@
 
 use nemo_core::nn::ProductCost;
 use nemo_core::tensor::kernels::Path;
-use nemo_core::tensor::probe::{fma_per_second, read_on, read_seconds};
+use nemo_core::tensor::probe::{fma_per_second, read_buffer, read_on, read_seconds};
 use serde_json::json;
 
 /// Which floor is the larger.
@@ -70,10 +70,11 @@ impl Roofline {
     ) -> Self {
         let weight_bytes = products.iter().map(|p| p.weight_bytes).sum::<usize>();
         let multiply_adds = batch * products.iter().map(|p| p.multiply_adds).sum::<usize>();
-        let weights_like = vec![1.0f32; weight_bytes / 4];
+        // On the weights' own kind of pages (2 MiB where the OS gives them).
+        let weights_like = read_buffer(weight_bytes / 4, 1.0);
         let memory_floor_us = read_seconds(path, &weights_like, pool, 200) * 1e6;
         drop(weights_like);
-        let dram = vec![1.0f32; DRAM_BUFFER_LLCS * last_level_bytes.max(16 << 20) / 4];
+        let dram = read_buffer(DRAM_BUFFER_LLCS * last_level_bytes.max(16 << 20) / 4, 1.0);
         let dram_s = read_seconds(path, &dram, pool, 10);
         let dram_bytes_per_s = (dram.len() * 4) as f64 / dram_s;
         drop(dram);

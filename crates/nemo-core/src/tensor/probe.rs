@@ -153,6 +153,27 @@ fn fma_on(path: Path, iterations: usize) -> f32 {
     }
 }
 
+/// `n` floats of `value` on the pages the weights live on (`arena.rs`: 2 MiB where the OS
+/// gives them), for a read that measures what the weights' own reads can reach: on 4 KiB
+/// pages a 20 MB read also pays for the page walks the weights no longer make.
+pub fn read_buffer(n: usize, value: f32) -> ReadBuffer {
+    ReadBuffer { arena: super::arena::WeightArena::new(n, |w| w.fill(value.to_bits())), len: n }
+}
+
+/// A buffer from [`read_buffer`].
+#[derive(Debug)]
+pub struct ReadBuffer {
+    arena: super::arena::WeightArena,
+    len: usize,
+}
+
+impl std::ops::Deref for ReadBuffer {
+    type Target = [f32];
+    fn deref(&self) -> &[f32] {
+        self.arena.f32s(0, self.len)
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
