@@ -169,22 +169,23 @@ unsafe fn run_tokens<V: Lanes16, W: WeightElem, const P: usize, const MT: usize,
     }
 }
 
-/// A lone token over panels `panels`, `P` panels a tile taken a quarter (for P = 4) of the
-/// range apart: tile i reads panels `start + i`, `start + q + i`, … with q = len / P, so its P
+/// Tokens `0..MT` over panels `panels` in tiles of `P` panels taken a `P`-th of the range
+/// apart: tile i reads panels `start + i`, `start + q + i`, … with q = len / P, so its P
 /// weight streams each run on through q consecutive panels (panels are contiguous in memory)
-/// instead of stopping after one. The rest, fewer than P panels, one at a time.
+/// instead of stopping after one. The rest, fewer than P panels, one at a time. Each output's
+/// chain is the same as in neighbouring tiles, so are the bits.
 ///
-/// Why (`V::LONG_STREAMS`, AVX2): from L3, 4-panel tiles over neighbouring panels read their
-/// weights at 24–31 GB/s (f32) and 14–26 GB/s (bf16), against 48–56 GB/s for a plain read in
-/// four streams on the same AMD EPYC (rings of 17 MB of one shape): each tile started four new
-/// streams of 8–20 KB for the hardware prefetcher to find again. A whole frame, in-process
-/// A/B: one thread 5.6–6.0 % (f32) and 5.1–6.4 % (bf16) faster, two threads 2.3 % and 1.5 %.
-/// Each output's chain is the same, so are the bits.
+/// Why (`V::LONG_STREAMS`, AVX2), a lone token (P = 4): from L3, 4-panel tiles over
+/// neighbouring panels read their weights at 24–31 GB/s (f32) and 14–26 GB/s (bf16), against
+/// 48–56 GB/s for a plain read in four streams on the same AMD EPYC (rings of 17 MB of one
+/// shape): each tile started four new streams of 8–20 KB for the hardware prefetcher to find
+/// again. A whole frame, in-process A/B: one thread 5.6–6.0 % (f32) and 5.1–6.4 % (bf16)
+/// faster, two threads 2.3 % and 1.5 %. Two tokens: `two_tokens_for`.
 ///
 /// # Safety
 /// As `tile`, for every panel in `panels`.
 #[inline(always)]
-unsafe fn run_lone_token<V: Lanes16, W: WeightElem, const P: usize>(
+unsafe fn run_spread<V: Lanes16, W: WeightElem, const P: usize, const MT: usize, const K: usize>(
     w: &[W],
     m: &PackedRef,
     x: &[f32],
@@ -196,13 +197,10 @@ unsafe fn run_lone_token<V: Lanes16, W: WeightElem, const P: usize>(
         let q = panels.len() / P;
         for i in 0..q {
             let p = panels.start + i;
-            let acc = tile::<V, W, P, 1, 0>(w, m.inputs, x, p, q, 0, 0);
-            finish::<V, P, 1>(&acc, m, p, q, 0, out);
+            let acc = tile::<V, W, P, MT, K>(w, m.inputs, x, p, q, 0, 0);
+            finish::<V, P, MT>(&acc, m, p, q, 0, out);
         }
-        for p in panels.start + P * q..panels.end {
-            let acc = tile::<V, W, 1, 1, 0>(w, m.inputs, x, p, 1, 0, 0);
-            finish::<V, 1, 1>(&acc, m, p, 1, 0, out);
-        }
+        run_tokens::<V, W, 1, MT, K>(w, m, x, 0, &(panels.start + P * q..panels.end), out, 0);
     }
 }
 
@@ -236,7 +234,7 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
     // SAFETY: the asserts above cover every panel and token a tile touches.
     unsafe {
         match (tokens, m.inputs) {
-            (1, _) if V::LONG_STREAMS => run_lone_token::<V, W, P1>(w, m, x, &panels, out),
+            (1, _) if V::LONG_STREAMS => run_spread::<V, W, P1, 1, 0>(w, m, x, &panels, out),
             (1, _) => run_tokens::<V, W, P1, 1, 0>(w, m, x, 0, &panels, out, 0),
             (2, 128) if V::LONG_STREAMS => two_tokens_for::<V, W, 128>(w, m, x, &panels, out),
             (2, 256) if V::LONG_STREAMS => two_tokens_for::<V, W, 256>(w, m, x, &panels, out),
@@ -250,9 +248,9 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
     }
 }
 
-/// Two tokens (two avatars stepped together) in tiles of `P` panels a `P`-th of the range
-/// apart, as `run_lone_token` takes four: `P` weight streams that run on, each weight feeding
-/// two FMAs. The panels left over, one at a time. `K` as in `tile`.
+/// Two tokens (two avatars stepped together): `run_spread` in tiles of three panels for f32
+/// and two for bf16 pairs, so that each weight, feeding two FMAs, comes from one of several
+/// streams that run on. `K` as in `tile`.
 ///
 /// Why (`V::LONG_STREAMS`, AVX2): `many_tokens`' one-panel tiles read one stream at a time,
 /// and a lone stream from L3 runs at 22–35 GB/s on the AMD EPYC; two FMAs per weight cannot
@@ -266,30 +264,6 @@ pub(crate) unsafe fn matmul_panels<V: Lanes16, W: WeightElem, const P1: usize, c
 /// # Safety
 /// As `matmul_panels`, whose asserts cover every tile.
 #[inline(always)]
-unsafe fn two_tokens<V: Lanes16, W: WeightElem, const K: usize, const P: usize>(
-    w: &[W],
-    m: &PackedRef,
-    x: &[f32],
-    panels: &Range<usize>,
-    out: &mut Out,
-) {
-    // SAFETY: forwarded contract.
-    unsafe {
-        let q = panels.len() / P;
-        for i in 0..q {
-            let p = panels.start + i;
-            let acc = tile::<V, W, P, 2, K>(w, m.inputs, x, p, q, 0, 0);
-            finish::<V, P, 2>(&acc, m, p, q, 0, out);
-        }
-        run_tokens::<V, W, 1, 2, K>(w, m, x, 0, &(panels.start + P * q..panels.end), out, 0);
-    }
-}
-
-/// `two_tokens` with the panels per tile for `W`: three for f32, two for bf16 pairs.
-///
-/// # Safety
-/// As `two_tokens`.
-#[inline(always)]
 unsafe fn two_tokens_for<V: Lanes16, W: WeightElem, const K: usize>(
     w: &[W],
     m: &PackedRef,
@@ -300,9 +274,9 @@ unsafe fn two_tokens_for<V: Lanes16, W: WeightElem, const K: usize>(
     // SAFETY: forwarded contract.
     unsafe {
         if W::INPUTS == 1 {
-            two_tokens::<V, W, K, 3>(w, m, x, panels, out)
+            run_spread::<V, W, 3, 2, K>(w, m, x, panels, out)
         } else {
-            two_tokens::<V, W, K, 2>(w, m, x, panels, out)
+            run_spread::<V, W, 2, 2, K>(w, m, x, panels, out)
         }
     }
 }

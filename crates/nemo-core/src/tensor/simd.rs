@@ -51,7 +51,7 @@ pub(crate) trait Lanes16: Copy {
     /// f32 tokens from which a product's tiles prefetch the next panel group (`matmul.rs`).
     const PREFETCH_FROM_TOKENS: usize = 8;
     /// Whether a lone token's tiles take their panels a quarter of the range apart, so that
-    /// each weight stream runs on (`matmul.rs`, `run_lone_token`). Measured on AVX2 only; the
+    /// each weight stream runs on (`matmul.rs`, `run_spread`). Measured on AVX2 only; the
     /// AVX-512 tiles keep the layout their 1.05× was measured with.
     const LONG_STREAMS: bool = false;
     /// # Safety (all methods)
