@@ -509,8 +509,7 @@ mod tests {
                 assert_eq!(*m, *want, "bf16 {bf16}: a matrix changed on the move");
             }
         }
-        let loaded = HmdNemo::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        let mut loaded = loaded;
+        let mut loaded = HmdNemo::load(&path).unwrap_or_else(|e| panic!("{e}"));
         for (m, want) in loaded.matrices_mut().into_iter().zip(packed.matrices_mut()) {
             assert_eq!(*m, *want);
         }

@@ -31,6 +31,8 @@ enum Data {
     },
 }
 
+// By bits, not by value: the same bits is what moving weights between buffers must keep (a
+// NaN weight equals itself, 0.0 and -0.0 differ).
 impl PartialEq for Data {
     fn eq(&self, other: &Self) -> bool {
         match (self.view(), other.view()) {
@@ -53,6 +55,14 @@ impl Data {
 
     fn is_bf16(&self) -> bool {
         matches!(self, Data::Bf16(_) | Data::Shared { bf16: true, .. })
+    }
+
+    /// Stored 4-byte words: f32 weights or bf16 pairs.
+    fn words(&self) -> usize {
+        match self.view() {
+            PackedData::F32(d) => d.len(),
+            PackedData::Bf16(d) => d.len(),
+        }
     }
 }
 
@@ -169,11 +179,7 @@ impl PackedMatrix {
 
     /// Words this matrix takes in a shared buffer, its start rounded to a line.
     fn words_in_arena(&self) -> usize {
-        let len = match self.data.view() {
-            PackedData::F32(d) => d.len(),
-            PackedData::Bf16(d) => d.len(),
-        };
-        len.next_multiple_of(LINE_WORDS)
+        self.data.words().next_multiple_of(LINE_WORDS)
     }
 
     /// Whether this matrix's weights live in `arena`.
@@ -200,12 +206,8 @@ pub(crate) fn share_one_buffer(matrices: &mut [&mut PackedMatrix]) -> Arc<Weight
     }));
     let mut at = 0;
     for m in matrices.iter_mut() {
-        let (len, bf16) = match m.data.view() {
-            PackedData::F32(d) => (d.len(), false),
-            PackedData::Bf16(d) => (d.len(), true),
-        };
         let step = m.words_in_arena();
-        m.data = Data::Shared { arena: Arc::clone(&arena), offset: at, len, bf16 };
+        m.data = Data::Shared { arena: Arc::clone(&arena), offset: at, len: m.data.words(), bf16: m.data.is_bf16() };
         at += step;
     }
     arena
