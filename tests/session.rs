@@ -169,6 +169,79 @@ fn a_frames_products_add_up_to_the_frame() {
     }
 }
 
+/// Every product of a frame belongs to one phase of `nemo_core::phases`, in the numbers the
+/// architecture gives: 20 embedding MLPs, 10 GRU gate products, per encoder layer one in- and
+/// one out-projection, the scores, two feed-forward products and the norms, 5 products per
+/// hand's TAMT and the decoder's 2; the GRU update has none.
+#[test]
+fn every_product_has_its_phase() {
+    use nemo_core::phases::Phase;
+    let products = model().products_by_phase();
+    let count = |phase| products.iter().filter(|(p, _)| *p == phase).count();
+    let want = [
+        (Phase::Embedding, 20),
+        (Phase::GruGates, 10),
+        (Phase::GruUpdate, 0),
+        (Phase::InProjection, 4),
+        (Phase::Attention, 4),
+        (Phase::OutProjection, 4),
+        (Phase::Norms, 4),
+        (Phase::FeedForward, 8),
+        (Phase::Tamt, 10),
+        (Phase::Decoder, 2),
+    ];
+    for (phase, n) in want {
+        assert_eq!(count(phase), n, "{phase}");
+    }
+    assert_eq!(want.map(|(p, _)| p), Phase::ALL);
+    let costs: Vec<_> = products.iter().map(|(_, c)| *c).collect();
+    assert_eq!(costs, model().products_per_frame());
+}
+
+/// A recorded frame spends time in every phase — one avatar on one and two threads, three
+/// avatars on a pool — no more than the record's own wall time, and gives the same bits as a
+/// frame not recorded.
+#[test]
+fn a_recorded_frame_times_every_phase_and_keeps_its_bits() {
+    use nemo_core::model::SessionBatch;
+    use nemo_core::phases::{Phase, record};
+    let m = model();
+    let features: [f32; 90] = std::array::from_fn(|i| (i as f32 * 0.37).sin() * 0.5);
+    let observed = [true, false];
+    for (threads, streams) in [(1, 1), (2, 1), (2, 3)] {
+        let mut plain = SessionBatch::new(&m, streams);
+        let mut timed = SessionBatch::new(&m, streams);
+        plain.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
+        timed.set_threads(threads).unwrap_or_else(|e| panic!("{e}"));
+        let xs = vec![features; streams];
+        let os = vec![observed; streams];
+        for frame in 0..3 {
+            let want: Vec<u32> = plain
+                .step_features(&xs, &os)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .iter()
+                .flat_map(|o| o.pose.map(f32::to_bits))
+                .collect();
+            let t = std::time::Instant::now();
+            let (got, times) = record(|| {
+                timed
+                    .step_features(&xs, &os)
+                    .map(|out| out.iter().flat_map(|o| o.pose.map(f32::to_bits)).collect::<Vec<u32>>())
+            });
+            let wall = t.elapsed().as_secs_f64();
+            assert_eq!(
+                got.unwrap_or_else(|e| panic!("{e}")),
+                want,
+                "{threads} threads, {streams} streams, frame {frame}"
+            );
+            for phase in Phase::ALL {
+                assert!(times.seconds(phase) > 0.0, "{phase}: {times:?} ({threads} threads, {streams} streams)");
+            }
+            assert!(times.total_seconds() <= wall, "{times:?} in {wall} s");
+        }
+    }
+}
+
 /// The session's re-entry easing on the hand-tracking demo: a raw session (easing 0) and an
 /// eased one see the same frames; they differ only on the first `REENTRY_EASING_FRAMES` frames
 /// after a hand comes back into view (the network's state is the same in both), where the

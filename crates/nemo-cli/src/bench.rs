@@ -11,9 +11,11 @@ use anyhow::{Context, Result, bail};
 use nemo_core::dataset::CANONICAL_FPS;
 use nemo_core::log::{read_log, resample};
 use nemo_core::model::{HmdNemo, Session, SessionBatch};
+use nemo_core::phases;
 use nemo_fit::refine::{FitMode, RefinedSession};
 
 use crate::machine::Machine;
+use crate::phase_table;
 use crate::roofline::{Evictor, Roofline};
 
 #[derive(clap::Args)]
@@ -44,8 +46,61 @@ pub struct Args {
     /// Frames to time (after 200 of warm-up).
     #[arg(long, default_value_t = 2000)]
     frames: usize,
+    /// Then time the same number of frames again phase by phase (`nemo_core::phases`: the
+    /// embedding, the GRUs, the encoder's parts, TAMT, the decoder), each against its own
+    /// products' floor. A separate pass, so the step's median is not timed with the marks.
+    #[arg(long)]
+    phases: bool,
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+/// One avatar's `Session` or a batch's `SessionBatch`, and the next frame's inputs.
+struct Stepper<'m> {
+    streams: Streams<'m>,
+    features: Vec<[f32; 90]>,
+    observed: Vec<[bool; 2]>,
+}
+
+// One per run: the size of the larger variant costs nothing.
+#[allow(clippy::large_enum_variant)]
+enum Streams<'m> {
+    One(Session<'m>),
+    Many(SessionBatch<'m>),
+}
+
+impl<'m> Stepper<'m> {
+    fn new(model: &'m HmdNemo, batch: usize, threads: usize) -> Result<Self> {
+        let streams = if batch == 1 {
+            let mut session = Session::new(model);
+            session.set_threads(threads)?;
+            Streams::One(session)
+        } else {
+            let mut many = SessionBatch::new(model, batch);
+            many.set_threads(threads)?;
+            Streams::Many(many)
+        };
+        Ok(Self { streams, features: vec![[0.0; 90]; batch], observed: vec![[false; 2]; batch] })
+    }
+
+    /// Frame `f`'s inputs, made before the clock starts.
+    fn prepare(&mut self, f: usize) {
+        for (k, (x, o)) in self.features.iter_mut().zip(self.observed.iter_mut()).enumerate() {
+            (*x, *o) = inputs(f, k);
+        }
+    }
+
+    fn step(&mut self) -> Result<()> {
+        match &mut self.streams {
+            Streams::One(session) => {
+                black_box(session.step_features(&self.features[0], self.observed[0], None).pose[0]);
+            }
+            Streams::Many(batch) => {
+                black_box(batch.step_features(&self.features, &self.observed)?[0].pose[0]);
+            }
+        }
+        Ok(())
+    }
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -130,33 +185,25 @@ pub fn run(args: &Args) -> Result<()> {
             e.evict(pool.as_ref());
         }
     };
+    let mut stepper = Stepper::new(&model, args.batch, args.threads)?;
     let mut times = Vec::with_capacity(args.frames);
-    if args.batch == 1 {
-        let mut session = Session::new(&model);
-        session.set_threads(args.threads)?;
-        for f in 0..200 + args.frames {
-            let (features, observed) = inputs(f, 0);
-            evict();
-            let t = Instant::now();
-            black_box(session.step_features(&features, observed, None).pose[0]);
-            if f >= 200 {
-                times.push(t.elapsed().as_secs_f64() * 1e6);
-            }
+    for f in 0..200 + args.frames {
+        stepper.prepare(f);
+        evict();
+        let t = Instant::now();
+        stepper.step()?;
+        if f >= 200 {
+            times.push(t.elapsed().as_secs_f64() * 1e6);
         }
-    } else {
-        let mut batch = SessionBatch::new(&model, args.batch);
-        batch.set_threads(args.threads)?;
-        let (mut features, mut observed) = (vec![[0.0; 90]; args.batch], vec![[false; 2]; args.batch]);
-        for f in 0..200 + args.frames {
-            for k in 0..args.batch {
-                (features[k], observed[k]) = inputs(f, k);
-            }
+    }
+    let mut phase_times = Vec::new();
+    if args.phases {
+        for f in 0..args.frames {
+            stepper.prepare(200 + args.frames + f);
             evict();
-            let t = Instant::now();
-            black_box(batch.step_features(&features, &observed)?[0].pose[0]);
-            if f >= 200 {
-                times.push(t.elapsed().as_secs_f64() * 1e6);
-            }
+            let (stepped, times) = phases::record(|| stepper.step());
+            stepped?;
+            phase_times.push(times);
         }
     }
     drop(evictor);
@@ -203,6 +250,10 @@ pub fn run(args: &Args) -> Result<()> {
         roof.sequential_floor_us / floor,
         step_us / roof.sequential_floor_us
     );
+    let phase_rows = args.phases.then(|| phase_table::rows(&phase_times, &model.products_by_phase(), &roof));
+    if let Some(rows) = &phase_rows {
+        phase_table::print(rows, step_us);
+    }
     if let Some(path) = &args.json {
         let mut json = serde_json::json!({
             "step_us_median": step_us, "frames": args.frames,
@@ -211,6 +262,9 @@ pub fn run(args: &Args) -> Result<()> {
         });
         if let (Some(obj), serde_json::Value::Object(roof)) = (json.as_object_mut(), roof.to_json()) {
             obj.extend(roof);
+            if let Some(rows) = &phase_rows {
+                obj.insert("phases".into(), phase_table::to_json(rows));
+            }
         }
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("cannot write {}", path.display()))?;

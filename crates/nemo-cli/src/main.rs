@@ -6,6 +6,7 @@ mod faults;
 mod live;
 mod log;
 mod machine;
+mod phase_table;
 mod prepare;
 mod progress;
 mod render;

@@ -50,6 +50,8 @@ pub struct Roofline {
     pub fma_per_s: f64,
     /// The floors are for a cold cache (`nemo bench --cold`).
     pub cold: bool,
+    /// Avatars per step: each product's weights are read once for all of them.
+    pub batch: usize,
 }
 
 /// Buffer for the DRAM bandwidth, in last-level caches: far enough beyond that no part of it
@@ -79,23 +81,31 @@ impl Roofline {
         let dram_bytes_per_s = (dram.len() * 4) as f64 / dram_s;
         drop(dram);
         let fma_per_s = fma_per_second(path, pool, 0.1, 5);
-        let bytes_per_s =
-            if cold { dram_bytes_per_s } else { weight_bytes as f64 / (memory_floor_us * 1e-6).max(1e-12) };
-        let sequential_floor_us = products
-            .iter()
-            .map(|p| (p.weight_bytes as f64 / bytes_per_s).max((batch * p.multiply_adds) as f64 / fma_per_s) * 1e6)
-            .sum();
-        Self {
+        let mut roof = Self {
             weight_bytes,
             multiply_adds,
             memory_floor_us,
             dram_floor_us: weight_bytes as f64 / dram_bytes_per_s * 1e6,
             dram_bytes_per_s,
             compute_floor_us: multiply_adds as f64 / fma_per_s * 1e6,
-            sequential_floor_us,
+            sequential_floor_us: 0.0,
             fma_per_s,
             cold,
-        }
+            batch,
+        };
+        roof.sequential_floor_us = products.iter().map(|p| roof.product_floor_us(p)).sum();
+        roof
+    }
+
+    /// One product alone at the larger of its bytes at the memory floor's bandwidth (DRAM's,
+    /// cold) and its multiply-adds, for the whole batch, at the FMA peak.
+    pub fn product_floor_us(&self, p: &ProductCost) -> f64 {
+        let bytes_per_s = if self.cold {
+            self.dram_bytes_per_s
+        } else {
+            self.weight_bytes as f64 / (self.memory_floor_us * 1e-6).max(1e-12)
+        };
+        (p.weight_bytes as f64 / bytes_per_s).max((self.batch * p.multiply_adds) as f64 / self.fma_per_s) * 1e6
     }
 
     /// The floor the step is held against, and which bound it is.

@@ -223,7 +223,7 @@ fn weights() -> PathBuf {
 
 #[test]
 fn bench_writes_its_medians_for_threads_batches_and_bf16() {
-    for (extra, batch) in [(vec!["--threads", "2"], 1), (vec!["--batch", "3", "--bf16"], 3)] {
+    for (extra, batch) in [(vec!["--threads", "2", "--phases"], 1), (vec!["--batch", "3", "--bf16"], 3)] {
         let json = temp(&format!("bench-{batch}.json"));
         let out = nemo()
             .args(["bench", "--weights"])
@@ -247,6 +247,20 @@ fn bench_writes_its_medians_for_threads_batches_and_bf16() {
             seq.zip(floor).is_some_and(|(s, f)| s >= f * (1.0 - 1e-9)),
             "in-sequence floor below the floor: {text}"
         );
+        // With --phases, every phase of the frame with its time and its products' floor, which
+        // add up to the in-sequence floor.
+        if extra.contains(&"--phases") {
+            let phases = v["phases"].as_array().unwrap_or_else(|| panic!("no phases in {text}"));
+            let names: Vec<&str> = phases.iter().filter_map(|p| p["phase"].as_str()).collect();
+            assert_eq!(names.first(), Some(&"embedding"));
+            assert_eq!(names.last(), Some(&"decoder"));
+            assert_eq!(names.len(), 10);
+            assert!(phases.iter().all(|p| p["us_median"].as_f64().is_some_and(|us| us > 0.0)), "{text}");
+            let floors: f64 = phases.iter().filter_map(|p| p["floor_us"].as_f64()).sum();
+            assert!(seq.is_some_and(|s| (floors - s).abs() <= 1e-6 * s), "{floors} against {text}");
+        } else {
+            assert!(v.get("phases").is_none(), "{text}");
+        }
     }
 }
 

@@ -13,6 +13,7 @@ pub mod metrics;
 pub mod model;
 pub mod motion;
 pub mod nn;
+pub mod phases;
 pub mod retarget;
 pub mod rotation;
 pub mod skeleton;

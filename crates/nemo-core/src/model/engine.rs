@@ -275,7 +275,7 @@ impl<'m> Engine<'m> {
         let go = || model.step_batch(compute, features, observed, state, scratch, outputs, trace);
         match (team, pool) {
             (Some(t), _) => t.run(go),
-            (None, Some(p)) => p.install(go),
+            (None, Some(p)) => crate::phases::install(p, go),
             (None, None) => go(),
         }
     }

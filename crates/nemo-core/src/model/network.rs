@@ -12,6 +12,7 @@ use crate::nn::{
     EncoderLayer, EncoderScratch, GruCell, GruScratch, LEAKY_RELU_SLOPE, Linear, ProductCost, Scope, WeightError,
     WeightStore, leaky_relu_in_place,
 };
+use crate::phases::{self, Phase};
 use crate::tensor::arena::WeightArena;
 use crate::tensor::compute::Compute;
 use crate::tensor::math::tanh;
@@ -313,13 +314,22 @@ impl HmdNemo {
     /// the embeddings, the encoder's the GRUs' states, TAMT's and the decoder's the encoder's
     /// tokens, so no product can start before the one it reads has finished.
     pub fn products_per_frame(&self) -> Vec<ProductCost> {
-        let mut all: Vec<ProductCost> = self.embed.iter().flatten().map(|l| l.cost(1)).collect();
-        all.extend(self.gru.iter().flat_map(|g| g.costs(1)));
-        all.extend(self.encoder.iter().flat_map(|l| l.costs(1, INPUTS)));
+        self.products_by_phase().into_iter().map(|(_, cost)| cost).collect()
+    }
+
+    /// `products_per_frame` with the [`Phase`] each product runs in (`nemo bench --phases`
+    /// holds each phase's time against its own products' floor).
+    pub fn products_by_phase(&self) -> Vec<(Phase, ProductCost)> {
+        let mut all: Vec<(Phase, ProductCost)> =
+            self.embed.iter().flatten().map(|l| (Phase::Embedding, l.cost(1))).collect();
+        all.extend(self.gru.iter().flat_map(|g| g.costs(1)).map(|c| (Phase::GruGates, c)));
+        all.extend(self.encoder.iter().flat_map(|l| EncoderLayer::COST_PHASES.into_iter().zip(l.costs(1, INPUTS))));
         for t in &self.tamt {
-            all.extend([&t.base0, &t.base2, &t.to_token, &t.forecaster0, &t.forecaster2].map(|l| l.cost(1)));
+            all.extend(
+                [&t.base0, &t.base2, &t.to_token, &t.forecaster0, &t.forecaster2].map(|l| (Phase::Tamt, l.cost(1))),
+            );
         }
-        all.extend([self.decoder0.cost(1), self.decoder2.cost(1)]);
+        all.extend([(Phase::Decoder, self.decoder0.cost(1)), (Phase::Decoder, self.decoder2.cost(1))]);
         all
     }
 
@@ -366,6 +376,7 @@ impl HmdNemo {
         out: &mut [NetworkOutput],
         mut trace: Option<&mut Trace>,
     ) {
+        phases::start();
         let n = state.streams();
         assert!(features.len() == n && observed.len() == n && out.len() == n, "step_batch: {n} streams");
         // Embedding: four Linear + LeakyReLU per input, concatenated to 128, every stream at once.
@@ -413,6 +424,7 @@ impl HmdNemo {
                 }
             }
         }
+        phases::end(Phase::Embedding);
         if n == 1 && c.threads > 1 {
             // One stream on several threads: the ten gate products in one split, not ten.
             let (gi, gh) = s.gates.split_at_mut(INPUTS * 3 * HIDDEN);
@@ -423,6 +435,7 @@ impl HmdNemo {
                 .zip(gi.chunks_exact_mut(3 * HIDDEN).zip(gh.chunks_exact_mut(3 * HIDDEN)))
                 .flat_map(|((cell, (x, h)), (gi, gh))| cell.gate_jobs(x, h, gi, gh));
             c.vectors(jobs);
+            phases::end(Phase::GruGates);
             let (gi, gh) = s.gates.split_at(INPUTS * 3 * HIDDEN);
             for (cell, (h, (gi, gh))) in self.gru.iter().zip(
                 state.hidden.chunks_exact_mut(HIDDEN).zip(gi.chunks_exact(3 * HIDDEN).zip(gh.chunks_exact(3 * HIDDEN))),
@@ -433,6 +446,7 @@ impl HmdNemo {
             for (i, cell) in self.gru.iter().enumerate() {
                 let x = &s.x[i * n * EMBED..][..n * EMBED];
                 cell.step(c, x, &mut state.hidden[i * n * HIDDEN..][..n * HIDDEN], n, &mut s.gru);
+                phases::end(Phase::GruUpdate);
             }
         }
         // Tokens [n, 5, 256] from the input-major hidden states.
@@ -442,6 +456,7 @@ impl HmdNemo {
                     .copy_from_slice(&state.hidden[(i * n + b) * HIDDEN..][..HIDDEN]);
             }
         }
+        phases::end(Phase::GruUpdate);
         for layer in &self.encoder {
             layer.forward_in_place(c, &mut s.tokens, n, INPUTS, &mut s.encoder);
             if let Some(t) = trace.as_deref_mut() {
@@ -470,6 +485,7 @@ impl HmdNemo {
                 o.forecast[k].copy_from_slice(&sk.forecast[b * FORECAST..][..FORECAST]);
             }
         }
+        phases::end(Phase::Tamt);
         let d = &mut s.wide[..n * 512];
         self.decoder0.forward_tokens(c, &s.tokens, n, d);
         leaky_relu_in_place(d, LEAKY_RELU_SLOPE);
@@ -477,6 +493,7 @@ impl HmdNemo {
         for (b, o) in out.iter_mut().enumerate() {
             o.pose.copy_from_slice(&s.pose[b * OUTPUT..][..OUTPUT]);
         }
+        phases::end(Phase::Decoder);
         if let Some(t) = trace {
             t.embedding = s.embedding.clone();
             t.gru_input = s.x.clone();

@@ -3,6 +3,7 @@
 //! `in_proj_bias` [3·d], then `out_proj` (an `nn.Linear`). No masks, no dropout.
 
 use super::{Linear, Scope};
+use crate::phases::{self, Phase};
 use crate::tensor::compute::Compute;
 use crate::tensor::rows::attend_on;
 
@@ -47,6 +48,7 @@ impl MultiheadAttention {
         let scale = 1.0 / (hd as f32).sqrt();
         let rows = sequences * tokens;
         self.in_proj.forward_tokens(c, x, rows, &mut s.qkv[..rows * 3 * d]);
+        phases::end(Phase::InProjection);
         let (qkv, mixed) = (&s.qkv[..rows * 3 * d], &mut s.mixed[..rows * d]);
         let (path, heads) = (c.path, self.heads);
         if c.threads > 1 && sequences >= 4 {
@@ -58,7 +60,9 @@ impl MultiheadAttention {
         } else {
             attend_on(path, qkv, mixed, tokens, heads, d, scale);
         }
+        phases::end(Phase::Attention);
         self.out_proj.forward_tokens(c, &s.mixed[..rows * d], rows, y);
+        phases::end(Phase::OutProjection);
     }
 
     /// The packed matrices in the order a step reads them.

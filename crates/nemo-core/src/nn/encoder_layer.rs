@@ -3,6 +3,7 @@
 //! Tensor names as PyTorch's: `self_attn.*`, `linear1`, `linear2`, `norm1`, `norm2`.
 
 use super::{AttentionScratch, LayerNorm, Linear, MultiheadAttention, Scope, relu_in_place};
+use crate::phases::{self, Phase};
 use crate::tensor::compute::Compute;
 
 #[derive(Debug, Clone)]
@@ -57,10 +58,13 @@ impl EncoderLayer {
         let (branch, hidden) = (&mut s.branch[..rows * d], &mut s.hidden[..rows * ff]);
         self.self_attn.forward(c, x, sequences, tokens, branch, &mut s.attention);
         self.norm1.forward_add_in_place(c, x, branch);
+        phases::end(Phase::Norms);
         self.linear1.forward_tokens(c, x, rows, hidden);
         relu_in_place(hidden);
         self.linear2.forward_tokens(c, hidden, rows, branch);
+        phases::end(Phase::FeedForward);
         self.norm2.forward_add_in_place(c, x, branch);
+        phases::end(Phase::Norms);
     }
 
     /// The packed matrices in the order a step reads them.
@@ -95,6 +99,16 @@ impl EncoderLayer {
     /// projections, its scores and weighted values (no weights), the feed-forward pair, and
     /// the layer norms' parameters (read, no multiply-adds). They add up to `multiply_adds`
     /// and `weight_bytes`.
+    /// The phase each of `costs`' six entries runs in.
+    pub const COST_PHASES: [Phase; 6] = [
+        Phase::InProjection,
+        Phase::Attention,
+        Phase::OutProjection,
+        Phase::FeedForward,
+        Phase::FeedForward,
+        Phase::Norms,
+    ];
+
     pub fn costs(&self, sequences: usize, tokens: usize) -> [super::ProductCost; 6] {
         let rows = sequences * tokens;
         let d = self.linear2.outputs();

@@ -52,6 +52,7 @@ impl GruCell {
         let (gi, gh) = (&mut s.gi[..rows * 3 * n], &mut s.gh[..rows * 3 * n]);
         self.ih.forward_tokens(c, x, rows, gi);
         self.hh.forward_tokens(c, h, rows, gh);
+        crate::phases::end(crate::phases::Phase::GruGates);
         let path = c.path;
         let gates = |(h, (gi, gh)): (&mut [f32], (&[f32], &[f32]))| gru_update_on(path, h, gi, gh);
         let h = &mut h[..rows * n];
