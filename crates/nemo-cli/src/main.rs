@@ -55,7 +55,21 @@ enum Command {
     },
 }
 
+/// `nemo bench | head` closes the pipe early. Rust ignores SIGPIPE, so the next `println!`
+/// would panic; like other command-line tools, end quietly instead (nemo writes no sockets that
+/// could raise it: OSC goes out over UDP).
+#[cfg(unix)]
+#[allow(unsafe_code)]
+fn end_quietly_on_a_closed_pipe() {
+    // SAFETY: first thing in `main`, before any other thread exists; SIG_DFL is always valid.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    end_quietly_on_a_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Prepare(args) => prepare::run(&args),

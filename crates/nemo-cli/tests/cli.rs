@@ -275,3 +275,25 @@ fn bench_refuses_zero_threads() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--threads and --batch must be at least 1"));
 }
+
+/// Output into a pipe closed by its reader (`nemo bench | head -1`) ends nemo quietly (SIGPIPE,
+/// as other tools), not with a panic on the next print.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_nemo_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = nemo()
+        .args(["bench", "--weights"])
+        .arg(weights())
+        .args(["--frames", "5"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run nemo: {e}"));
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap_or_else(|e| panic!("{e}"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // SIGPIPE is 13 on Linux and macOS.
+    assert_eq!(out.status.signal(), Some(13), "{:?}: {stderr}", out.status);
+}
