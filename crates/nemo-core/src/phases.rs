@@ -122,6 +122,20 @@ impl Drop for Restore {
 
 /// Runs `f` with this thread's phase clock on, and returns what it returned with the time the
 /// frames inside spent in each phase. Nested records each get their own.
+///
+/// ```no_run
+/// use nemo_core::headset::HmdFrame;
+/// use nemo_core::model::{HmdNemo, Session};
+/// use nemo_core::phases::{Phase, record};
+///
+/// # fn frame() -> HmdFrame { unimplemented!() }
+/// let model = HmdNemo::load("weights/nemo.pt".as_ref())?;
+/// let mut session = Session::new(&model);
+/// let (body, times) = record(|| *session.step(&frame()));
+/// println!("{:.1} µs in the feed-forward products", times.seconds(Phase::FeedForward) * 1e6);
+/// # let _ = body;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn record<R>(f: impl FnOnce() -> R) -> (R, PhaseTimes) {
     let outer = CLOCK.with(|c| c.replace(Some(Clock { since: Instant::now(), times: PhaseTimes::default() })));
     let mut restore = Restore(Some(outer));
