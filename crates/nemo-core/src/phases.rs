@@ -188,6 +188,7 @@ mod tests {
     #[test]
     fn only_a_record_times_and_each_phase_gets_its_stretch() {
         end(Phase::Tamt);
+        let wall = Instant::now();
         let ((), times) = record(|| {
             start();
             std::thread::sleep(std::time::Duration::from_millis(3));
@@ -196,8 +197,12 @@ mod tests {
             std::thread::sleep(std::time::Duration::from_millis(1));
             end(Phase::Decoder);
         });
+        let wall = wall.elapsed().as_secs_f64();
         assert!(times.seconds(Phase::Embedding) >= 3e-3, "{times:?}");
-        assert!(times.seconds(Phase::Decoder) >= 1e-3 && times.seconds(Phase::Decoder) < 3e-3, "{times:?}");
+        assert!(times.seconds(Phase::Decoder) >= 1e-3, "{times:?}");
+        // No stretch counted twice (the second `end(Decoder)` only adds the sleep after the
+        // first), whatever the load: bounded by the record's own wall time, not a fixed figure.
+        assert!(times.total_seconds() <= wall, "{times:?} in {wall} s");
         assert_eq!(times.seconds(Phase::Tamt), 0.0);
         assert!(CLOCK.with(|c| c.borrow().is_none()), "the clock stays on after the record");
     }
