@@ -11,6 +11,13 @@
 # --checkpoint picks the run's file: best.pt (the lowest windowed validation loss, the default)
 # or last.pt, for both models unless --avatarposer-checkpoint picks the baseline's apart; streamed
 # validation, not the windowed loss, chooses each (model card).
+# Then, with --version, what else a release re-records (as the nemo-v8 release, d6132aa, did by
+# hand): the output bits and digests (NEMO_BLESS=1 on tests/golden.rs and nemo-cli's digest test),
+# and the fit's effect table with its settling curve (scripts/fit_effect.sh, into
+# runs/eval/VERSION-fit-effect: paste its table into BENCHMARKS.md; the curve is copied to
+# docs/images/settling-curve.png). What stays by hand: the hidden-hand curve (its figure keeps
+# older versions' curves beside the new ones: the model card's command, then merge), the model
+# card's tables, CHANGELOG, DESIGN, docs/fit.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 threads=2 version= date= checkpoint=best ap_checkpoint=
@@ -53,3 +60,11 @@ for model in nemo avatarposer; do
   cp "runs/$model$suffix/log.csv" "weights/training/$model$suffix-log.csv"
   cp "runs/$model$suffix/curves.png" "weights/training/$model$suffix-curves.png"
 done
+[[ -n $version ]] || exit 0
+echo "== output bits and digests, re-recorded for the new weights =="
+NEMO_BLESS=1 cargo test --release --quiet -p nemo-integration-tests --test golden -- outputs_have_the_recorded_bits
+NEMO_BLESS=1 cargo test --release --quiet -p nemo-cli --test digest
+echo "== the fit's effect on test =="
+bash scripts/fit_effect.sh --weights weights/nemo.pt --out "runs/eval/$version-fit-effect" --threads "$threads" \
+  --title "$version weights"
+cp "runs/eval/$version-fit-effect/settling-curve.png" docs/images/settling-curve.png
