@@ -9,13 +9,15 @@
 # float32, one thread, HMD-NeMo first and AvatarPoser after it, so the second core stays free
 # for builds. Selected on streamed validation only. Resumable: re-run to continue (checkpoints
 # every 40 steps); it spans sessions (HMD-NeMo ~24 s a step on the AMD EPYC, AvatarPoser ~14 s).
+# NEMO_TRAIN_THREADS=2 runs it on two threads: the same recipe, other bits (a session too short
+# for the one-thread run; the model card says which log the shipped weights came from).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source weights/training/common.sh
 start_weights d6132aa v8
 export PYTHONPATH=python
 train() { .venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --steps 600 --lr 2e-4 --seed 12 \
-  --bf16 off --mirror 0.5 --hand-dropout 0.25 --threads 1 --val-every 40 "$@"; }
+  --bf16 off --mirror 0.5 --hand-dropout 0.25 --threads "${NEMO_TRAIN_THREADS:-1}" --val-every 40 "$@"; }
 case ${1:-both} in
   nemo) train --model nemo --out runs/nemo-v10 --rot-weight 2 --init runs/v8-nemo.pt ;;
   avatarposer) train --model avatarposer --out runs/avatarposer-v10 --init runs/v8-avatarposer.pt ;;
