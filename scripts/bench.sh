@@ -7,13 +7,8 @@
 # Usage: scripts/bench.sh [WEIGHTS]   (default weights/nemo.pt)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-weights=${1:-weights/nemo.pt}
-out=runs/bench
-mkdir -p "$out"
-[[ -x target/release/nemo ]] || cargo build --release -p nemo-cli
-[[ -x .venv/bin/python ]] || bash scripts/setup.sh
-.venv/bin/python -c "import onnxruntime" 2>/dev/null || .venv/bin/pip install -q -e "python[bench]"
-export PYTHONPATH=python
+source scripts/bench_prelude.sh
+bench_needs_onnx
 nemo() { ./target/release/nemo bench --weights "$weights" "$@" > /dev/null; }
 for threads in 1 2; do
   nemo --threads "$threads" --frames 3000 --json "$out/rust-t$threads.json"

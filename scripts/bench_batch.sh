@@ -4,12 +4,8 @@
 # and runs/bench/batch.json. Run it on a quiet machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-weights=${1:-weights/nemo.pt}
-out=runs/bench
-mkdir -p "$out" docs/images
-[[ -x target/release/nemo ]] || cargo build --release -p nemo-cli
-.venv/bin/python -c "import onnxruntime" 2>/dev/null || .venv/bin/pip install -q -e "python[bench]"
-export PYTHONPATH=python
+source scripts/bench_prelude.sh
+bench_needs_onnx
 for b in 1 2 4 8 16 32 64 128 256; do
   frames=$(( b >= 64 ? 100 : 400 ))
   ./target/release/nemo bench --weights "$weights" --threads 2 --batch "$b" --frames "$frames" --json "$out/batch-rust-$b.json" > /dev/null

@@ -4,10 +4,7 @@
 # runs/bench/phases-*.json. Run it on a quiet machine (BENCHMARKS.md, "A frame phase by phase").
 set -euo pipefail
 cd "$(dirname "$0")/.."
-weights=${1:-weights/nemo.pt}
-out=runs/bench
-mkdir -p "$out" docs/images
-[[ -x target/release/nemo ]] || cargo build --release -p nemo-cli
+source scripts/bench_prelude.sh
 cases=("1 f32" "1 bf16" "2 f32" "2 bf16")
 for c in "${cases[@]}"; do
   read -r threads precision <<<"$c"
