@@ -1,6 +1,8 @@
 """nemo_torch.fit_table: the BENCHMARKS fit-effect table from `nemo eval --json` files."""
 
 import json
+import re
+from pathlib import Path
 
 import pytest
 
@@ -43,3 +45,11 @@ def test_a_file_without_the_metrics_names_itself(tmp_path):
     (tmp_path / "mc-l2.json").write_text('{"mpjpe_cm": 1.0}')
     with pytest.raises(SystemExit, match="mc-l2.json: not a `nemo eval --json` file"):
         table(tmp_path)
+
+
+def test_the_table_names_every_row_that_fit_effect_sh_runs():
+    """scripts/fit_effect.sh and ROWS list the same rows in the same order (a row added to one
+    and not the other would go missing from the table, or fail the script at its end)."""
+    script = (Path(__file__).resolve().parents[2] / "scripts" / "fit_effect.sh").read_text()
+    stems = re.findall(r'^\s+"([a-z0-9-]+)\|(?:mc|ht)\|', script, flags=re.MULTILINE)
+    assert stems == [stem for stem, _ in ROWS]
