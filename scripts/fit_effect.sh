@@ -44,7 +44,7 @@ for row in "${rows[@]}"; do
 done
 export PYTHONPATH=python
 .venv/bin/python -m nemo_torch.fit_table "$out"
-clips=$(sed -n 's/^\([0-9]*\) clips, .*/\1/p' "$out/ht-auto.log")
+clips=$(.venv/bin/python -c 'import json, sys; print(json.load(open(sys.argv[1]))["clips"])' "$out/ht-auto.json")
 .venv/bin/python -m nemo_torch.settling_curve --out "$out/settling-curve.png" \
   --title "HT, $split split ($clips clips), ${title:-$(basename "$weights")}" \
   "none (the session: smoothing, easing)=$out/ht-session.json" "l2=$out/ht-l2.json" \
