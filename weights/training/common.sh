@@ -8,3 +8,23 @@ start_weights() {
     [[ -f runs/$tag-$m.pt ]] || git show "$commit:weights/$m.pt" > "runs/$tag-$m.pt"
   done
 }
+
+# warm_restart VERSION FROM STEPS LR SEED [nemo|avatarposer|both]: one warm restart of the recipe
+# v4 set and v10 keeps (mirroring 0.5, hand drop-outs 0.25, HMD-NeMo's local rotations x2 in its
+# loss, AvatarPoser's own loss; cosine after 50 warm-up steps; float32; validation and a
+# checkpoint every 40 steps, so a re-run resumes), from runs/FROM-{nemo,avatarposer}.pt into
+# runs/{nemo,avatarposer}-VERSION, on NEMO_TRAIN_THREADS threads (default 1). "both": HMD-NeMo,
+# then AvatarPoser at the same budget.
+warm_restart() {
+  local version=$1 from=$2 steps=$3 lr=$4 seed=$5 which=${6:-both}
+  local args=(--prepared .cache/train.safetensors --steps "$steps" --lr "$lr" --seed "$seed" --bf16 off
+    --mirror 0.5 --hand-dropout 0.25 --threads "${NEMO_TRAIN_THREADS:-1}" --val-every 40)
+  case $which in
+    nemo) PYTHONPATH=python .venv/bin/python -m nemo_torch.train "${args[@]}" --model nemo \
+      --out "runs/nemo-$version" --rot-weight 2 --init "runs/$from-nemo.pt" ;;
+    avatarposer) PYTHONPATH=python .venv/bin/python -m nemo_torch.train "${args[@]}" --model avatarposer \
+      --out "runs/avatarposer-$version" --init "runs/$from-avatarposer.pt" ;;
+    both) warm_restart "${@:1:5}" nemo && warm_restart "${@:1:5}" avatarposer ;;
+    *) echo "warm_restart: nemo, avatarposer or both, got $which" >&2; return 2 ;;
+  esac
+}

@@ -15,11 +15,4 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 source weights/training/common.sh
 start_weights d6132aa v8
-export PYTHONPATH=python
-train() { .venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --steps 600 --lr 2e-4 --seed 12 \
-  --bf16 off --mirror 0.5 --hand-dropout 0.25 --threads "${NEMO_TRAIN_THREADS:-1}" --val-every 40 "$@"; }
-case ${1:-both} in
-  nemo) train --model nemo --out runs/nemo-v10 --rot-weight 2 --init runs/v8-nemo.pt ;;
-  avatarposer) train --model avatarposer --out runs/avatarposer-v10 --init runs/v8-avatarposer.pt ;;
-  both) "$0" nemo && "$0" avatarposer ;;
-esac
+warm_restart v10 v8 600 2e-4 12 "${1:-both}"

@@ -12,11 +12,4 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 source weights/training/common.sh
 start_weights 84fe717 v10
-export PYTHONPATH=python
-train() { .venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors --steps 600 --lr 2e-4 --seed 13 \
-  --bf16 off --mirror 0.5 --hand-dropout 0.25 --threads "${NEMO_TRAIN_THREADS:-1}" --val-every 40 "$@"; }
-case ${1:-both} in
-  nemo) train --model nemo --out runs/nemo-v11 --rot-weight 2 --init runs/v10-nemo.pt ;;
-  avatarposer) train --model avatarposer --out runs/avatarposer-v11 --init runs/v10-avatarposer.pt ;;
-  both) "$0" nemo && "$0" avatarposer ;;
-esac
+warm_restart v11 v10 600 2e-4 13 "${1:-both}"
