@@ -74,7 +74,7 @@ def plot(curves: list[dict], png: str, title: str):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(7, 4.6))
     for c in curves:
         x = (np.arange(len(c["error_cm"])) + 0.5) * c["bin_s"]
         ax.plot(x, c["error_cm"], "o-", ms=3, label=c.get("label", c["weights"]))
@@ -82,7 +82,8 @@ def plot(curves: list[dict], png: str, title: str):
     ax.set_ylabel("hidden wrist position error [cm]")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend()
+    # Below the axes: inside them the legend hid part of a curve wherever it went.
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)
     fig.tight_layout()
     fig.savefig(png, dpi=90)
     plt.close(fig)
