@@ -16,15 +16,15 @@ start_weights() {
 # runs/{nemo,avatarposer}-VERSION, on NEMO_TRAIN_THREADS threads (default 1). "both": HMD-NeMo,
 # then AvatarPoser at the same budget.
 warm_restart() {
-  local version=$1 from=$2 steps=$3 lr=$4 seed=$5 which=${6:-both}
-  local args=(--prepared .cache/train.safetensors --steps "$steps" --lr "$lr" --seed "$seed" --bf16 off
-    --mirror 0.5 --hand-dropout 0.25 --threads "${NEMO_TRAIN_THREADS:-1}" --val-every 40)
-  case $which in
-    nemo) PYTHONPATH=python .venv/bin/python -m nemo_torch.train "${args[@]}" --model nemo \
-      --out "runs/nemo-$version" --rot-weight 2 --init "runs/$from-nemo.pt" ;;
-    avatarposer) PYTHONPATH=python .venv/bin/python -m nemo_torch.train "${args[@]}" --model avatarposer \
-      --out "runs/avatarposer-$version" --init "runs/$from-avatarposer.pt" ;;
-    both) warm_restart "${@:1:5}" nemo && warm_restart "${@:1:5}" avatarposer ;;
-    *) echo "warm_restart: nemo, avatarposer or both, got $which" >&2; return 2 ;;
+  local version=$1 from=$2 steps=$3 lr=$4 seed=$5 model=${6:-both} loss=()
+  case $model in
+    nemo) loss=(--rot-weight 2) ;;
+    avatarposer) ;;
+    both) warm_restart "${@:1:5}" nemo && warm_restart "${@:1:5}" avatarposer; return ;;
+    *) echo "warm_restart: nemo, avatarposer or both, got $model" >&2; return 2 ;;
   esac
+  PYTHONPATH=python .venv/bin/python -m nemo_torch.train --prepared .cache/train.safetensors \
+    --steps "$steps" --lr "$lr" --seed "$seed" --bf16 off --mirror 0.5 --hand-dropout 0.25 \
+    --threads "${NEMO_TRAIN_THREADS:-1}" --val-every 40 --model "$model" --out "runs/$model-$version" \
+    "${loss[@]}" --init "runs/$from-$model.pt"
 }
