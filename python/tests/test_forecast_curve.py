@@ -9,7 +9,7 @@ from nemo_torch.forecast_curve import main
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def test_replot_draws_saved_curves_with_their_labels(tmp_path):
+def test_replot_draws_a_png_from_saved_curves(tmp_path):
     curves = [
         {"model": m, "weights": f"{m}.pt", "bin_s": 0.25, "error_cm": [20.0, 15.0, float("nan"), 12.0], "label": f"{m} (test)"}
         for m in ("nemo", "avatarposer")
