@@ -15,7 +15,9 @@
 # hand): the output bits and digests (NEMO_BLESS=1 on tests/golden.rs and nemo-cli's digest test),
 # and the fit's effect table with its settling curve (scripts/fit_effect.sh, into
 # runs/eval/VERSION-fit-effect: paste its table into BENCHMARKS.md; the curve is copied to
-# docs/images/settling-curve.png). What stays by hand: the hidden-hand curve (its figure keeps
+# docs/images/settling-curve.png), whose "none" rows must agree with the Python test metrics
+# (nemo_torch.metrics_agree: two implementations of the network and the metrics check each
+# other, and the release stops when they part). What stays by hand: the hidden-hand curve (its figure keeps
 # older versions' curves beside the new ones: the model card's command, then merge), the model
 # card's tables, CHANGELOG, DESIGN, docs/fit.md.
 set -euo pipefail
@@ -68,3 +70,7 @@ echo "== the fit's effect on test =="
 bash scripts/fit_effect.sh --weights weights/nemo.pt --out "runs/eval/$version-fit-effect" --threads "$threads" \
   --title "$version weights"
 cp "runs/eval/$version-fit-effect/settling-curve.png" docs/images/settling-curve.png
+echo "== the network alone, measured twice: Python (weights/metrics) against Rust (the none rows) =="
+for scenario in mc ht; do
+  $py -m nemo_torch.metrics_agree "weights/metrics/nemo-$scenario.json" "runs/eval/$version-fit-effect/$scenario-none.json"
+done
