@@ -25,9 +25,12 @@ REL_TOL = 1e-4
 
 def _load(path: Path) -> dict:
     try:
-        return json.loads(path.read_text())
+        metrics = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as err:
         raise SystemExit(f"{path}: {err}") from None
+    if not isinstance(metrics, dict):
+        raise SystemExit(f"{path}: not a metrics object (an evaluation's --json writes one)")
+    return metrics
 
 
 def disagreements(python: dict, rust: dict) -> list[str]:

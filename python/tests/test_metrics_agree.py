@@ -47,7 +47,7 @@ def test_the_command_fails_naming_both_files(tmp_path):
     assert subprocess.run([sys.executable, "-m", "nemo_torch.metrics_agree", str(py), str(rs)]).returncode == 0
 
 
-@pytest.mark.parametrize("text", ["", "{not json"])
+@pytest.mark.parametrize("text", ["", "{not json", "[1, 2]"])
 def test_an_unreadable_file_names_itself(tmp_path, text):
     bad = tmp_path / "ht-none.json"
     bad.write_text(text)
