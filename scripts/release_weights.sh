@@ -17,9 +17,9 @@
 # runs/eval/VERSION-fit-effect: paste its table into BENCHMARKS.md; the curve is copied to
 # docs/images/settling-curve.png), whose "none" rows must agree with the Python test metrics
 # (nemo_torch.metrics_agree: two implementations of the network and the metrics check each
-# other, and the release stops when they part). What stays by hand: the hidden-hand curve (its figure keeps
-# older versions' curves beside the new ones: the model card's command, then merge), the model
-# card's tables, CHANGELOG, DESIGN, docs/fit.md.
+# other, and the release stops when they part). What stays by hand: the hidden-hand curve (its
+# figure keeps older versions' curves beside the new ones: the model card's command, then
+# merge), the model card's tables, CHANGELOG, DESIGN, docs/fit.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 threads=2 version= date= checkpoint=best ap_checkpoint=

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # nemo-v12 candidate (2026-12-22, issue 21 item 4: accuracy): a third full cycle. v10 (600 steps
 # at peak 2e-4 from v8's weights) gained 0.05 / 0.03 cm MPJPE (MC / HT) on streamed validation;
-# v11, the same recipe again from v10's, gained 0.045 / 0.165 cm, and AvatarPoser's half as much
-# under MC (0.049 cm). This run is that recipe a third time from the shipped v11 weights (the
+# v11, the same recipe again from v10's, gained 0.045 / 0.165 cm (AvatarPoser, its half of the
+# cycle: 0.050 / 0.108 cm). This run is that recipe a third time from the shipped v11 weights (the
 # release commit, below): 600 steps x 256 windows x 40 frames, peak 2e-4, 50 warm-up steps,
 # cosine, seed 14 (new windows and drop-outs), mirror 0.5, hand drop-outs 0.25, HMD-NeMo with
 # v4's loss (rotations x2); AvatarPoser at the same budget and augmentations. float32;
