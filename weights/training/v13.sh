@@ -11,6 +11,8 @@
 # the one that is better on streamed validation, so the baseline has the wider choice.
 # NEMO_TRAIN_THREADS threads (default 1). Resumable: re-run to continue (a checkpoint every 40
 # steps).
+# Result (model card, "The v13 run"): HMD-NeMo's streamed validation MPJPE +0.010 cm MC, -0.006 cm
+# HT against v12 (a 2e-4 cycle gained -0.044 / -0.031); not taken, AvatarPoser's halves not run.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source weights/training/common.sh
