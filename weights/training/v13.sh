@@ -20,6 +20,6 @@ start_weights 7c9d303 v12
 case ${1:-both} in
   nemo|avatarposer) warm_restart v13 v12 600 4e-4 15 "$1" ;;
   avatarposer-2e-4) warm_restart v13-2e-4 v12 600 2e-4 15 avatarposer ;;
-  both) bash "$0" nemo && bash "$0" avatarposer && bash "$0" avatarposer-2e-4 ;;
+  both) warm_restart v13 v12 600 4e-4 15 both && warm_restart v13-2e-4 v12 600 2e-4 15 avatarposer ;;
   *) echo "v13.sh: nemo, avatarposer, avatarposer-2e-4 or both, got $1" >&2; exit 2 ;;
 esac
