@@ -51,6 +51,11 @@ ap=()
 [[ -f runs/avatarposer$suffix/$ap_checkpoint.pt ]] && ap=(--avatarposer "runs/avatarposer$suffix/$ap_checkpoint.pt")
 $py -m nemo_torch.export --nemo "runs/nemo$suffix/$checkpoint.pt" "${ap[@]}" "${named[@]}" --out weights
 $py -m nemo_torch.golden --weights weights/nemo.pt --prepared .cache/train.safetensors --out tests/golden
+# The new weights against every golden test but the recorded bits (re-blessed below), before the
+# half hour of evaluation: the bf16 drift bound is a property of the weights, and a release that
+# breaks it must stop here, not in CI after it is committed.
+echo "== the golden tests on the new weights =="
+cargo test --release --quiet -p nemo-integration-tests --test golden -- --skip outputs_have_the_recorded_bits
 mkdir -p weights/metrics weights/training
 [[ -f .cache/test.safetensors ]] || ./target/release/nemo prepare --data .cache/motion --split test --out .cache/test.safetensors
 for model in nemo avatarposer; do

@@ -340,9 +340,11 @@ fn bf16_weights_stay_close_to_f32_over_1200_frames() {
         "bf16 vs f32 weights over {frames} frames, max |Δ|: rot6d {rot:e}, root {root:e} m, forecast {forecast:e}"
     );
     // bf16 keeps 8 significant bits (relative rounding 2^-9 per weight): outputs move by
-    // about a percent of their range, not more.
+    // well under a percent of their range. With the embeddings rounded too (before
+    // `to_bf16` kept them f32) nemo-v12 drifted 0.032 (rot6d) and 0.029 (forecast), which
+    // these bounds catch; kept f32, 0.006 and 0.006.
     assert!(
-        rot < 0.05 && root < 0.02 && forecast < 0.05,
+        rot < 0.02 && root < 0.005 && forecast < 0.02,
         "bf16 drifts from f32: rot6d {rot}, root {root}, forecast {forecast}"
     );
     // And bf16 is as deterministic as f32: same bits on every path.

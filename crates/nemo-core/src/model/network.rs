@@ -333,12 +333,16 @@ impl HmdNemo {
         all
     }
 
-    /// The same network with every matrix rounded to bf16 (biases, LayerNorm and learned
-    /// tokens stay f32): half the bytes per frame; error against f32 in BENCHMARKS.md.
+    /// The same network with every matrix but the embeddings' rounded to bf16 (biases,
+    /// LayerNorm and learned tokens stay f32): half the bytes per frame; error against f32 in
+    /// BENCHMARKS.md. The embedding MLPs stay f32 because they carry most of the drift: their
+    /// rounding enters all five GRUs at every frame and accumulates in the recurrent state
+    /// (BENCHMARKS.md, "bf16 error": the other groups rounded together drift a fifth as
+    /// much), and they are 2,880 of 5.08 M weights (11.5 KB in f32).
     pub fn to_bf16(&self) -> Self {
         let bf = |l: &Linear| l.to_bf16();
         let mut model = Self {
-            embed: self.embed.iter().map(|g| std::array::from_fn(|k| bf(&g[k]))).collect(),
+            embed: self.embed.clone(),
             init_hidden: self.init_hidden.iter().map(bf).collect(),
             gru: self.gru.iter().map(GruCell::to_bf16).collect(),
             encoder: self.encoder.iter().map(EncoderLayer::to_bf16).collect(),
@@ -529,6 +533,25 @@ mod tests {
         let mut loaded = HmdNemo::load(&path).unwrap_or_else(|e| panic!("{e}"));
         for (m, want) in loaded.matrices_mut().into_iter().zip(packed.matrices_mut()) {
             assert_eq!(*m, *want);
+        }
+    }
+
+    /// `to_bf16` rounds every matrix but the embedding MLPs' (which keep their f32 bits), so
+    /// the embeddings hold the same bits as in f32 and every other matrix two bytes a weight.
+    #[test]
+    fn bf16_keeps_the_embeddings_in_f32() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/nemo.pt");
+        let mut full = HmdNemo::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut half = full.to_bf16();
+        let embeddings = 4 * INPUTS;
+        let (full, half) = (full.matrices_mut(), half.matrices_mut());
+        for (k, (f, h)) in full.into_iter().zip(half).enumerate() {
+            if k < embeddings {
+                assert_eq!(*h, *f, "embedding matrix {k} changed");
+            } else {
+                // Two bytes a weight instead of four; the f32 bias stays.
+                assert_eq!(2 * h.weight_bytes(), f.weight_bytes() + 4 * f.outputs(), "matrix {k} is not bf16");
+            }
         }
     }
 }
