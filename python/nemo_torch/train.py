@@ -165,9 +165,9 @@ def main(argv=None):
         ap.error(f"--window: AvatarPoser's input window is {WINDOW} frames")
     sampler = WindowSampler(data, train_clips, length=args.window, seed=args.seed)
     val_sampler = WindowSampler(data, val_clips, seed=12345)
-    # Fixed validation windows (2 x 256 of 40 frames) whatever --batch and --window, so every
-    # run's validation loss is measured on the same windows.
-    val_batches = [val_sampler.batch(VAL_BATCH, args.ht_fraction) for _ in range(2)]
+    # Fixed validation windows (2 x 256 of 40 frames, half of them HT) whatever --batch,
+    # --window and --ht-fraction, so every run's validation loss is measured on the same windows.
+    val_batches = [val_sampler.batch(VAL_BATCH, 0.5) for _ in range(2)]
     fk = ForwardKinematics(data.offsets_m, data.parents).to(args.device)
     model = build(args.model).to(args.device)
     opt = torch.optim.Adam(model.parameters(), lr=args.lr)
