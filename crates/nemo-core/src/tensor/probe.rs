@@ -5,8 +5,11 @@
 //!
 //! Both loops keep enough independent chains in flight that neither the adds' nor the FMAs'
 //! latency limits them: the read sums 4 × 16 lanes (8 AVX2 or 4 AVX-512 registers, more than
-//! the 6 adds two pipes with 3-cycle latency need), the FMA loop runs `FMA_CHAINS` vectors of
-//! 16 lanes (12 ymm or 12 zmm chains: two pipes × 4-cycle latency need 8). `nemo bench`'s
+//! the 6 adds two pipes with 3-cycle latency need), the FMA loop runs `fma_chains(path)` vectors
+//! of 16 lanes: two FMA pipes × 4-cycle latency need 8 register chains in flight. AVX2 runs 6
+//! (12 ymm: with the two splats 14 of its 16 registers); AVX-512 runs 12 zmm (14 of 32). With 6
+//! zmm the probe retired 24 of a Zen 5 core's 32 lanes a cycle and read 0.75 of its peak (a
+//! 64-avatar batch then ran "faster than its compute floor"; BENCHMARKS.md). `nemo bench`'s
 //! earlier floor (sixteen chained lanes in a baseline x86-64 build, one stream) read 20 MB
 //! 2.4× slower than this on the AMD EPYC of issue 22.
 
@@ -20,8 +23,18 @@ use std::time::Instant;
 use super::kernels::{LANES, Path};
 use super::simd::{Lanes16, Scalar16};
 
-/// Vectors of 16 lanes the FMA loop keeps in flight.
+/// Vectors of 16 lanes the FMA loop keeps in flight (module docs: the registers each path has):
+/// AVX-512's, and every other path's.
+const FMA_CHAINS_AVX512: usize = 12;
 const FMA_CHAINS: usize = 6;
+
+fn fma_chains(path: Path) -> usize {
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => FMA_CHAINS_AVX512,
+        _ => FMA_CHAINS,
+    }
+}
 /// The read orders `read_seconds` tries: parts of the buffer walked side by side.
 const READ_ORDERS: [usize; 3] = [1, 4, 8];
 /// Floats the read sums per step: four vectors.
@@ -52,16 +65,16 @@ unsafe fn read_sum<V: Lanes16, const S: usize>(data: &[f32]) -> f32 {
     }
 }
 
-/// `iterations` × `FMA_CHAINS` × 16 fused multiply-adds.
+/// `iterations` × `C` × 16 fused multiply-adds: `C` independent chains.
 ///
 /// # Safety
 /// The CPU has `V`'s features.
 #[inline(always)]
-unsafe fn fma_loop<V: Lanes16>(iterations: usize, a: f32, b: f32) -> f32 {
+unsafe fn fma_loop<V: Lanes16, const C: usize>(iterations: usize, a: f32, b: f32) -> f32 {
     // SAFETY: register arithmetic only.
     unsafe {
         let (a, b) = (V::splat(a), V::splat(b));
-        let mut acc = [V::zero(); FMA_CHAINS];
+        let mut acc = [V::zero(); C];
         for _ in 0..iterations {
             for v in acc.iter_mut() {
                 *v = V::fma(*v, a, b);
@@ -101,7 +114,7 @@ mod x86 {
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn fma_avx2(iterations: usize, a: f32, b: f32) -> f32 {
         // SAFETY: forwarded contract.
-        unsafe { fma_loop::<Avx2x2>(iterations, a, b) }
+        unsafe { fma_loop::<Avx2x2, FMA_CHAINS>(iterations, a, b) }
     }
 
     /// # Safety
@@ -109,7 +122,7 @@ mod x86 {
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
     pub(super) unsafe fn fma_avx512(iterations: usize, a: f32, b: f32) -> f32 {
         // SAFETY: forwarded contract.
-        unsafe { fma_loop::<Avx512>(iterations, a, b) }
+        unsafe { fma_loop::<Avx512, FMA_CHAINS_AVX512>(iterations, a, b) }
     }
 }
 
@@ -143,13 +156,13 @@ fn fma_on(path: Path, iterations: usize) -> f32 {
     let (a, b) = (black_box(0.999_999f32), black_box(1e-7f32));
     match path {
         // SAFETY: as in `read_on`.
-        Path::Scalar => unsafe { fma_loop::<Scalar16>(iterations, a, b) },
+        Path::Scalar => unsafe { fma_loop::<Scalar16, FMA_CHAINS>(iterations, a, b) },
         #[cfg(target_arch = "x86_64")]
         Path::Avx2Fma => unsafe { x86::fma_avx2(iterations, a, b) },
         #[cfg(target_arch = "x86_64")]
         Path::Avx512 => unsafe { x86::fma_avx512(iterations, a, b) },
         #[cfg(target_arch = "aarch64")]
-        Path::Neon => unsafe { fma_loop::<super::simd::Neon4>(iterations, a, b) },
+        Path::Neon => unsafe { fma_loop::<super::simd::Neon4, FMA_CHAINS>(iterations, a, b) },
     }
 }
 
@@ -223,7 +236,7 @@ pub fn read_seconds(path: Path, data: &[f32], pool: Option<&rayon::ThreadPool>, 
 /// runs of about `seconds` each.
 pub fn fma_per_second(path: Path, pool: Option<&rayon::ThreadPool>, seconds: f64, repeats: usize) -> f64 {
     let threads = pool.map_or(1, rayon::ThreadPool::current_num_threads);
-    let per_iteration = (FMA_CHAINS * LANES) as f64;
+    let per_iteration = (fma_chains(path) * LANES) as f64;
     // Size the loop: time a short run first.
     let probe = 100_000;
     let t = Instant::now();
@@ -277,15 +290,16 @@ mod tests {
             // From 0 with a = 1, b = 1: every lane of every chain counts the iterations.
             // SAFETY: `Path::available` lists only paths this CPU runs.
             let got = match path {
-                Path::Scalar => unsafe { fma_loop::<Scalar16>(1000, 1.0, 1.0) },
+                Path::Scalar => unsafe { fma_loop::<Scalar16, FMA_CHAINS>(1000, 1.0, 1.0) },
                 #[cfg(target_arch = "x86_64")]
                 Path::Avx2Fma => unsafe { x86::fma_avx2(1000, 1.0, 1.0) },
                 #[cfg(target_arch = "x86_64")]
                 Path::Avx512 => unsafe { x86::fma_avx512(1000, 1.0, 1.0) },
                 #[cfg(target_arch = "aarch64")]
-                Path::Neon => unsafe { fma_loop::<crate::tensor::simd::Neon4>(1000, 1.0, 1.0) },
+                Path::Neon => unsafe { fma_loop::<crate::tensor::simd::Neon4, FMA_CHAINS>(1000, 1.0, 1.0) },
             };
-            assert_eq!(got, (1000 * FMA_CHAINS * LANES) as f32, "{path:?}");
+            // What `fma_per_second` counts per iteration is what the loop runs.
+            assert_eq!(got, (1000 * fma_chains(path) * LANES) as f32, "{path:?}");
         }
     }
 }
