@@ -27,6 +27,7 @@ from .model import HmdNemo
 
 TERMS = ["rot", "root", "pos", "vel", "forecast", "jerk", "reentry"]
 VAL_BATCH = 256
+VAL_HT_FRACTION = 0.5
 LOG_FIELDS = ["step", "elapsed_s", "lr", "loss", *TERMS, "val_loss"]
 
 
@@ -167,7 +168,7 @@ def main(argv=None):
     val_sampler = WindowSampler(data, val_clips, seed=12345)
     # Fixed validation windows (2 x 256 of 40 frames, half of them HT) whatever --batch,
     # --window and --ht-fraction, so every run's validation loss is measured on the same windows.
-    val_batches = [val_sampler.batch(VAL_BATCH, 0.5) for _ in range(2)]
+    val_batches = [val_sampler.batch(VAL_BATCH, VAL_HT_FRACTION) for _ in range(2)]
     fk = ForwardKinematics(data.offsets_m, data.parents).to(args.device)
     model = build(args.model).to(args.device)
     opt = torch.optim.Adam(model.parameters(), lr=args.lr)

@@ -337,8 +337,8 @@ impl HmdNemo {
     /// LayerNorm and learned tokens stay f32): half the bytes per frame; error against f32 in
     /// BENCHMARKS.md. The embedding MLPs stay f32 because they carry most of the drift: their
     /// rounding enters all five GRUs at every frame and accumulates in the recurrent state
-    /// (BENCHMARKS.md, "bf16 error": the other groups rounded together drift a fifth as
-    /// much), and they are 2,880 of 5.08 M weights (11.5 KB in f32).
+    /// (BENCHMARKS.md, "bf16 error": kept f32, the drift falls to a fifth or less), and they
+    /// are 2,880 of 5.08 M weights (11.5 KB in f32).
     pub fn to_bf16(&self) -> Self {
         let bf = |l: &Linear| l.to_bf16();
         let mut model = Self {

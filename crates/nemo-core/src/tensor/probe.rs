@@ -23,11 +23,13 @@ use std::time::Instant;
 use super::kernels::{LANES, Path};
 use super::simd::{Lanes16, Scalar16};
 
-/// Vectors of 16 lanes the FMA loop keeps in flight (module docs: the registers each path has):
-/// AVX-512's, and every other path's.
+/// Vectors of 16 lanes the FMA loop keeps in flight on AVX-512 (32 registers: module docs).
 const FMA_CHAINS_AVX512: usize = 12;
+/// The same on every other path (AVX2's 16 registers bound it).
 const FMA_CHAINS: usize = 6;
 
+/// The chains `fma_on` runs on `path`, which `fma_per_second` counts; the loop's test holds
+/// the two together.
 fn fma_chains(path: Path) -> usize {
     match path {
         #[cfg(target_arch = "x86_64")]
@@ -35,6 +37,7 @@ fn fma_chains(path: Path) -> usize {
         _ => FMA_CHAINS,
     }
 }
+
 /// The read orders `read_seconds` tries: parts of the buffer walked side by side.
 const READ_ORDERS: [usize; 3] = [1, 4, 8];
 /// Floats the read sums per step: four vectors.
