@@ -5,7 +5,8 @@
 # its control. Both models get the change (equal budget and the same data mix). The windowed
 # validation loss stays on the fixed 50/50 windows (train.py), comparable with v14's. Selected
 # on streamed validation only. NEMO_TRAIN_THREADS threads (default 1). Resumable: re-run to
-# continue (a checkpoint every 40 steps).
+# continue (a checkpoint every 40 steps). Result (2026-12-24): not taken, MC worse and HT level on
+# streamed validation (model card, "The v15 run").
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source weights/training/common.sh
