@@ -15,7 +15,8 @@ start_weights() {
 # checkpoint every 40 steps, so a re-run resumes), from runs/FROM-{nemo,avatarposer}.pt into
 # runs/{nemo,avatarposer}-VERSION, on NEMO_TRAIN_THREADS threads (default 1). "both": HMD-NeMo,
 # then AvatarPoser at the same budget. TRAINER ARGS go to both models' trainer as they are (a
-# one-change run's change, e.g. --ht-fraction 0.75).
+# one-change run's change, e.g. --ht-fraction 0.75), after the model's own loss arguments, so one
+# of those given again overrides it (the trainer's argparse keeps the last value: v16.sh).
 warm_restart() {
   local version=$1 from=$2 steps=$3 lr=$4 seed=$5 model=${6:-both} loss=()
   local extra=("${@:7}")
