@@ -11,6 +11,7 @@ computes attention over five tokens directly: the same function, fewer and large
 """
 
 import math
+from typing import NamedTuple
 
 import torch
 from torch import nn
@@ -166,39 +167,54 @@ class HmdNemo(nn.Module):
 
     # -- whole windows ----------------------------------------------------------------------------
 
-    def forward(self, features: torch.Tensor, observed: torch.Tensor) -> dict:
-        """features [B, T, 5, 18], observed [B, T, 2] (bool) -> rot6d, root_m, forecast [B, T, 2, 9].
+    def forward(self, features: torch.Tensor, observed: torch.Tensor, state: "CarriedState | None" = None) -> dict:
+        """features [B, T, 5, 18], observed [B, T, 2] (bool) -> rot6d, root_m, forecast [B, T, 2, 9],
+        and `state`, what a window that continues this one starts from (`CarriedState`).
 
         Causal: output t depends on inputs 0..t only. A hidden hand's features are never read.
+        Without `state` (or where its `fresh` is true) a window starts as a stream does at its
+        first frame; with it, where the previous window of the same stream left off, so two
+        consecutive windows give what one window over both gives.
         """
         emb = self.embed_all(features)
+        h0, pending0 = self.start_state(emb[:, 0, 0], state)
         if bool(observed.all()):
-            tokens = self._run_all_observed(emb)
+            tokens, h = self._run_all_observed(emb, h0)
             next_tokens, forecast = self.tamt_all(tokens)
+            pending = next_tokens[:, -1]
         else:
-            tokens, forecast = self._run_recurrent(emb, observed)
+            tokens, forecast, h, pending = self._run_recurrent(emb, observed, h0, pending0)
         rot6d, root = self.decode(tokens)
-        return {"rot6d": rot6d, "root_m": root, "forecast": forecast, "tokens": tokens}
+        return {"rot6d": rot6d, "root_m": root, "forecast": forecast, "tokens": tokens,
+                "state": CarriedState(h, pending, torch.zeros(h.shape[1], dtype=torch.bool, device=h.device))}
 
-    def _run_all_observed(self, emb: torch.Tensor) -> torch.Tensor:
+    def start_state(self, head_embedding: torch.Tensor, state: "CarriedState | None"):
+        """Hidden states [5, B, 256] and pending hand tokens [B, 2, 128] a window starts from."""
+        b = head_embedding.shape[0]
+        h = self.initial_hidden(head_embedding)
+        pending = torch.stack([m.initial_token for m in self.tamt])[None].expand(b, 2, EMBED)
+        if state is None:
+            return h, pending
+        fresh = state.fresh.to(h.device)
+        return (torch.where(fresh[None, :, None], h, state.hidden),
+                torch.where(fresh[:, None, None], pending, state.pending))
+
+    def _run_all_observed(self, emb: torch.Tensor, h: torch.Tensor):
         # Without hidden hands nothing feeds back from the transformer into the GRUs: run the
         # GRUs through time, then the transformer over every frame at once.
         b, t = emb.shape[:2]
         weights = self.gru_weights()
-        h = self.initial_hidden(emb[:, 0, 0])
         x = emb.permute(1, 2, 0, 3)  # [T, 5, B, 128]
         states = []
         for k in range(t):
             h = self.gru_step(x[k], h, weights)
             states.append(h)
         hs = torch.stack(states).permute(2, 0, 1, 3)  # [B, T, 5, 256]
-        return self.encoder(hs.reshape(b * t, INPUTS, HIDDEN)).view(b, t, INPUTS, HIDDEN)
+        return self.encoder(hs.reshape(b * t, INPUTS, HIDDEN)).view(b, t, INPUTS, HIDDEN), h
 
-    def _run_recurrent(self, emb: torch.Tensor, observed: torch.Tensor):
-        b, t = emb.shape[:2]
+    def _run_recurrent(self, emb: torch.Tensor, observed: torch.Tensor, h: torch.Tensor, pending: torch.Tensor):
+        t = emb.shape[1]
         weights = self.gru_weights()
-        h = self.initial_hidden(emb[:, 0, 0])
-        pending = torch.stack([m.initial_token for m in self.tamt])[None].expand(b, 2, EMBED)
         tokens_out, forecasts = [], []
         for k in range(t):
             x = substitute_hidden(emb[:, k], observed[:, k], pending)
@@ -207,7 +223,23 @@ class HmdNemo(nn.Module):
             pending, forecast = self.tamt_all(tokens)
             tokens_out.append(tokens)
             forecasts.append(forecast)
-        return torch.stack(tokens_out, 1), torch.stack(forecasts, 1)
+        return torch.stack(tokens_out, 1), torch.stack(forecasts, 1), h, pending
+
+
+class CarriedState(NamedTuple):
+    """Where a stream's window left off: the five GRUs' hidden states `hidden` [5, B, 256], each
+    hand's pending token `pending` [B, 2, 128] (what the hand's slots take on the next frame if
+    it is hidden there), and `fresh` [B] (bool): streams that start anew at the next window
+    (their state is then the initial one, as at a stream's first frame, and these values are
+    ignored). Training with it (`train.py --carry-state`, `lanes.py`) is truncated
+    back-propagation through time: the state is carried, its gradient stops at the window."""
+
+    hidden: torch.Tensor
+    pending: torch.Tensor
+    fresh: torch.Tensor
+
+    def detach(self) -> "CarriedState":
+        return CarriedState(self.hidden.detach(), self.pending.detach(), self.fresh)
 
 
 def init_decoder_at_identity(last: nn.Linear, weight_scale: float = 0.1):

@@ -23,7 +23,8 @@ from .avatarposer import WINDOW, AvatarPoser, avatarposer_input
 from .data import WindowSampler, load_prepared, validation_clips
 from .geometry import ForwardKinematics
 from .losses import W_JERK, W_REENTRY, W_ROT, avatarposer_loss, nemo_loss
-from .model import HmdNemo
+from .lanes import LaneSampler
+from .model import CarriedState, HmdNemo
 
 TERMS = ["rot", "root", "pos", "vel", "forecast", "jerk", "reentry"]
 VAL_BATCH = 256
@@ -44,17 +45,23 @@ def step_loss(name, model, batch, fk, fps, bf16, device, w=None):
     with torch.autocast(device_type=device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
         if name == "nemo":
             n_ht = batch["n_ht"]
-            parts_out = []
+            carried = batch.get("state")  # a CarriedState with --carry-state (lanes.py)
+            parts_out, states = [], []
             # HT windows need the recurrent path; MC windows take the batched one.
             for sl in (slice(0, n_ht), slice(n_ht, None)):
                 sub = {k: (v[sl] if torch.is_tensor(v) else v) for k, v in batch.items()}
                 if sub["features"].shape[0] == 0:
                     continue
-                out = model(sub["features"], sub["observed"])
+                state = None if carried is None else CarriedState(carried.hidden[:, sl], carried.pending[sl], carried.fresh[sl])
+                out = model(sub["features"], sub["observed"], state)
+                states.append(out["state"])
                 parts_out.append((nemo_loss(out, sub, fk, fps, **w), sub["features"].shape[0]))
             total_n = sum(n for _, n in parts_out)
             loss = sum(l * n for (l, _), n in parts_out) / total_n
             parts = {k: sum(p[k].detach() * n for (_, p), n in parts_out) / total_n for k in parts_out[0][0][1]}
+            if carried is not None:
+                parts["state"] = CarriedState(torch.cat([s.hidden for s in states], 1), torch.cat([s.pending for s in states], 0),
+                                              torch.cat([s.fresh for s in states], 0)).detach()
             return loss, parts
         x = avatarposer_input(batch["features"], fps)
         rot6d = model(x)
@@ -152,6 +159,9 @@ def main(argv=None):
                     help="HMD-NeMo: weight on the L1 between the prediction's and the truth's jerk, in 10^2 m/s^3 (losses.py; default off)")
     ap.add_argument("--reentry-weight", type=float, default=W_REENTRY,
                     help="HMD-NeMo: weight on the joint-velocity L1 on the frames a hand comes back (losses.py; default off)")
+    ap.add_argument("--carry-state", action="store_true",
+                    help="HMD-NeMo: each of the batch's windows continues its lane's last one, from the state the network left "
+                         "it in (lanes.py); validation windows stay fresh")
     ap.add_argument("--init", help="start from these weights (a state_dict, e.g. weights/nemo.pt) when the run folder has no checkpoint")
     args = ap.parse_args(argv)
 
@@ -164,7 +174,13 @@ def main(argv=None):
     train_clips, val_clips = validation_clips(data)
     if args.model == "avatarposer" and args.window != WINDOW:
         ap.error(f"--window: AvatarPoser's input window is {WINDOW} frames")
-    sampler = WindowSampler(data, train_clips, length=args.window, seed=args.seed)
+    if args.carry_state and args.model != "nemo":
+        ap.error("--carry-state: HMD-NeMo only (AvatarPoser has no state to carry)")
+    if args.carry_state:
+        sampler = LaneSampler(data, train_clips, args.batch, args.ht_fraction, length=args.window, seed=args.seed,
+                              mirror_probability=args.mirror, hand_dropout=args.hand_dropout)
+    else:
+        sampler = WindowSampler(data, train_clips, length=args.window, seed=args.seed)
     val_sampler = WindowSampler(data, val_clips, seed=12345)
     # Fixed validation windows (2 x 256 of 40 frames, half of them HT) whatever --batch,
     # --window and --ht-fraction, so every run's validation loss is measured on the same windows.
@@ -181,7 +197,10 @@ def main(argv=None):
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         step, elapsed, best = ck["step"], ck["elapsed_s"], ck["best_val"]
-        sampler.rng.bit_generator.state = ck["sampler_rng"]
+        if args.carry_state:
+            sampler.load_state_dict(ck["lanes"])
+        else:
+            sampler.rng.bit_generator.state = ck["sampler_rng"]
         torch.set_rng_state(ck["torch_rng"])
         drop_log_after(log_path, step)
         print(f"resumed {args.out} at step {step}")
@@ -202,8 +221,10 @@ def main(argv=None):
         lr = lr_at(step, args.steps, args.lr)
         for g in opt.param_groups:
             g["lr"] = lr
-        batch = to_device(sampler.batch(args.batch, args.ht_fraction, augment), args.device)
+        batch = to_device(sampler.batch() if args.carry_state else sampler.batch(args.batch, args.ht_fraction, augment), args.device)
         loss, parts = step_loss(args.model, model, batch, fk, data.fps, bf16, args.device, weights)
+        if args.carry_state:
+            sampler.carry(parts.pop("state"))
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -219,7 +240,8 @@ def main(argv=None):
             torch.save(model.state_dict(), os.path.join(args.out, "last.pt"))
             tmp = ckpt_path + ".tmp"
             torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step, "elapsed_s": elapsed, "best_val": best,
-                        "sampler_rng": sampler.rng.bit_generator.state, "torch_rng": torch.get_rng_state(), "args": vars(args)}, tmp)
+                        "sampler_rng": sampler.rng.bit_generator.state,
+                        "lanes": sampler.state_dict() if args.carry_state else None, "torch_rng": torch.get_rng_state(), "args": vars(args)}, tmp)
             os.replace(tmp, ckpt_path)
         with open(log_path, "a", newline="") as f:
             # Detached: float() of a tensor that needs a gradient warns on every step.

@@ -83,9 +83,11 @@ def test_all_observed_fast_path_equals_the_recurrent_path():
     with torch.no_grad():
         fast = m(f, obs)
         emb = m.embed_all(f)
-        tokens, forecast = m._run_recurrent(emb, obs)
+        tokens, forecast, h, pending = m._run_recurrent(emb, obs, *m.start_state(emb[:, 0, 0], None))
     assert torch.allclose(fast["tokens"], tokens, atol=1e-5)
     assert torch.allclose(fast["forecast"], forecast, atol=1e-5)
+    assert torch.allclose(fast["state"].hidden, h, atol=1e-5)
+    assert torch.allclose(fast["state"].pending, pending, atol=1e-5)
 
 
 def test_substitute_hidden_uses_the_token_for_both_of_a_hands_slots():
