@@ -12,6 +12,12 @@ clip, chosen uniformly, from its first frame and a fresh state; a lane walks its
 random window at the run's start, so the lanes do not restart together. The frames seen per
 step are the same (lanes × window), and so is the work.
 
+With a lane per batch row, consecutive batches hold the same clips (a lane stays about ten steps
+in a train clip, a median of 242 frames) where random windows share none, so Adam's momentum
+averages over a fifth as many clips. `pool` keeps more lanes than a batch holds and draws each
+step's at random (HT lanes for the HT rows, MC for the MC rows): a lane then waits about
+pool / batch steps between its windows, its state computed by weights that many steps old.
+
 A lane keeps what makes a stream one stream: HT or MC for good (the first `ht_fraction` of the
 lanes are HT), and mirrored or not for its whole clip. Hand drop-outs still draw a new pattern
 per window (augment.py); where a hand is tracked at a window's first frame, that frame's
@@ -51,13 +57,22 @@ def continue_visibility(batch: dict, seen_before: torch.Tensor, continuing: torc
 
 
 class LaneSampler:
-    """`lanes` streams of `length`-frame windows over `clips` (see the module doc)."""
+    """Batches of `lanes` windows of `length` frames, from a pool of `pool` streams over `clips`
+    (default: as many as the batch; see the module doc)."""
 
     def __init__(self, data: Prepared, clips: list[int], lanes: int, ht_fraction: float, length: int = 40, seed: int = 0,
-                 mirror_probability: float = 0.0, hand_dropout: float = 0.0):
+                 mirror_probability: float = 0.0, hand_dropout: float = 0.0, pool: int | None = None):
         self.data = data
         self.length = length
+        self.lanes = lanes
+        pool = pool or lanes
+        if pool < lanes:
+            raise ValueError(f"a pool of {pool} lanes cannot fill a batch of {lanes}")
         self.n_ht = int(round(lanes * ht_fraction))
+        # Pool lanes are HT or MC for good, in the batch's proportion.
+        self.pool_ht = np.arange(int(round(pool * ht_fraction)))
+        self.pool_mc = np.arange(len(self.pool_ht), pool)
+        self.chosen = np.arange(lanes)
         self.mirror_probability = mirror_probability
         self.hand_dropout = hand_dropout
         spans = [data.clip_slice(c) for c in clips]
@@ -69,14 +84,14 @@ class LaneSampler:
         # Per lane: the frame its next window starts at, the end of its clip, whether it is
         # mirrored, whether each hand was tracked at its last frame (before mirroring), and
         # whether its next window starts a stream.
-        self.next_start = np.zeros(lanes, dtype=np.int64)
-        self.clip_end = np.zeros(lanes, dtype=np.int64)
-        self.mirrored = np.zeros(lanes, dtype=bool)
-        self.seen_last = torch.zeros(lanes, 2, dtype=torch.bool)
-        self.fresh = torch.ones(lanes, dtype=torch.bool)
-        self.hidden = torch.zeros(INPUTS, lanes, HIDDEN)
-        self.pending = torch.zeros(lanes, 2, EMBED)
-        for lane in range(lanes):
+        self.next_start = np.zeros(pool, dtype=np.int64)
+        self.clip_end = np.zeros(pool, dtype=np.int64)
+        self.mirrored = np.zeros(pool, dtype=bool)
+        self.seen_last = torch.zeros(pool, 2, dtype=torch.bool)
+        self.fresh = torch.ones(pool, dtype=torch.bool)
+        self.hidden = torch.zeros(INPUTS, pool, HIDDEN)
+        self.pending = torch.zeros(pool, 2, EMBED)
+        for lane in range(pool):
             self._start_clip(lane, anywhere=True)
 
     def _start_clip(self, lane: int, anywhere: bool = False):
@@ -88,12 +103,20 @@ class LaneSampler:
         self.fresh[lane] = True
 
     def batch(self) -> dict:
-        """The lanes' next windows, with `state` (a `CarriedState`) to start them from."""
-        lanes = len(self.next_start)
-        for lane in range(lanes):
+        """The next windows of `lanes` pool lanes (HT ones first), with `state` (a
+        `CarriedState`) to start them from. With a pool larger than the batch the lanes are drawn
+        at random each step, so consecutive batches share few clips (`chosen` names them)."""
+        lanes = self.lanes
+        if len(self.next_start) == lanes:
+            self.chosen = np.arange(lanes)
+        else:
+            self.chosen = np.concatenate([self.rng.choice(self.pool_ht, self.n_ht, replace=False),
+                                          self.rng.choice(self.pool_mc, lanes - self.n_ht, replace=False)])
+        c = self.chosen
+        for lane in c:
             if self.next_start[lane] + self.length > self.clip_end[lane]:
                 self._start_clip(lane)
-        idx = torch.from_numpy(self.next_start[:, None] + np.arange(self.length)[None, :])
+        idx = torch.from_numpy(self.next_start[c, None] + np.arange(self.length)[None, :])
         ht = torch.zeros(lanes, dtype=torch.bool)
         ht[: self.n_ht] = True
         features = torch.where(ht[:, None, None, None], self.t["features_ht"][idx], self.t["features_mc"][idx])
@@ -103,25 +126,29 @@ class LaneSampler:
             mc = out["mc_features"]
             mc_hands = torch.stack([torch.stack([mc[:, :, 1], mc[:, :, 3]], 2), torch.stack([mc[:, :, 2], mc[:, :, 4]], 2)], 2)
             out = drop_hands(out, mc_hands, self.rng, self.hand_dropout)
-        out = continue_visibility(out, self.seen_last, ~self.fresh)
-        self.seen_last = out["observed"][:, -1].clone()
-        out = mirror(out, torch.from_numpy(self.mirrored))
-        out["state"] = CarriedState(self.hidden, self.pending, self.fresh.clone())
-        self.next_start += self.length
+        ct = torch.from_numpy(c)
+        out = continue_visibility(out, self.seen_last[ct], ~self.fresh[ct])
+        self.seen_last[ct] = out["observed"][:, -1]
+        out = mirror(out, torch.from_numpy(self.mirrored[c]))
+        out["state"] = CarriedState(self.hidden[:, ct], self.pending[ct], self.fresh[ct].clone())
+        self.next_start[c] += self.length
         return out
 
     def carry(self, state: CarriedState):
-        """The state the network ended the last batch's windows in (detached here)."""
-        self.hidden, self.pending = state.hidden.detach().clone(), state.pending.detach().clone()
-        self.fresh[:] = False
+        """The state the network ended the last batch's windows in, back to their lanes."""
+        ct = torch.from_numpy(self.chosen)
+        self.hidden[:, ct] = state.hidden.detach()
+        self.pending[ct] = state.pending.detach()
+        self.fresh[ct] = False
 
     def state_dict(self) -> dict:
-        return {"rng": self.rng.bit_generator.state, "next_start": self.next_start.copy(), "clip_end": self.clip_end.copy(),
+        return {"rng": self.rng.bit_generator.state, "chosen": self.chosen.copy(), "next_start": self.next_start.copy(), "clip_end": self.clip_end.copy(),
                 "mirrored": self.mirrored.copy(), "seen_last": self.seen_last.clone(), "fresh": self.fresh.clone(),
                 "hidden": self.hidden.clone(), "pending": self.pending.clone()}
 
     def load_state_dict(self, s: dict):
         self.rng.bit_generator.state = s["rng"]
+        self.chosen = s["chosen"].copy()
         self.next_start, self.clip_end, self.mirrored = s["next_start"].copy(), s["clip_end"].copy(), s["mirrored"].copy()
         self.seen_last, self.fresh = s["seen_last"].clone(), s["fresh"].clone()
         self.hidden, self.pending = s["hidden"].clone(), s["pending"].clone()

@@ -162,6 +162,9 @@ def main(argv=None):
     ap.add_argument("--carry-state", action="store_true",
                     help="HMD-NeMo: each of the batch's windows continues its lane's last one, from the state the network left "
                          "it in (lanes.py); validation windows stay fresh")
+    ap.add_argument("--carry-pool", type=int, default=1,
+                    help="with --carry-state: keep this many times --batch lanes and draw each step's from them at random, "
+                         "so consecutive batches share few clips (lanes.py; default 1: every lane every step)")
     ap.add_argument("--init", help="start from these weights (a state_dict, e.g. weights/nemo.pt) when the run folder has no checkpoint")
     args = ap.parse_args(argv)
 
@@ -176,9 +179,11 @@ def main(argv=None):
         ap.error(f"--window: AvatarPoser's input window is {WINDOW} frames")
     if args.carry_state and args.model != "nemo":
         ap.error("--carry-state: HMD-NeMo only (AvatarPoser has no state to carry)")
+    if args.carry_pool < 1 or (args.carry_pool > 1 and not args.carry_state):
+        ap.error("--carry-pool: a whole number >= 1, with --carry-state")
     if args.carry_state:
         sampler = LaneSampler(data, train_clips, args.batch, args.ht_fraction, length=args.window, seed=args.seed,
-                              mirror_probability=args.mirror, hand_dropout=args.hand_dropout)
+                              mirror_probability=args.mirror, hand_dropout=args.hand_dropout, pool=args.carry_pool * args.batch)
     else:
         sampler = WindowSampler(data, train_clips, length=args.window, seed=args.seed)
     val_sampler = WindowSampler(data, val_clips, seed=12345)

@@ -116,3 +116,27 @@ def test_lanes_resume_where_they_stopped(small_prepared):
     for key in ("features", "observed", "joints_world_m"):
         assert torch.equal(x[key], y[key]), key
     assert np.array_equal(a.next_start, b.next_start)
+
+
+def test_a_pool_draws_distinct_lanes_and_carries_each_lanes_state_back_to_it(small_prepared):
+    data = load_prepared(small_prepared)
+    sampler = LaneSampler(data, list(range(len(data.clips))), lanes=4, ht_fraction=0.5, length=10, seed=2, pool=12)
+    truth = torch.from_numpy(data.tensors["joints_world_m"])
+    last_start = {}
+    for step in range(8):
+        b = sampler.batch()
+        chosen = sampler.chosen.copy()
+        assert len(set(chosen.tolist())) == 4
+        assert all(lane in sampler.pool_ht for lane in chosen[:2]) and all(lane in sampler.pool_mc for lane in chosen[2:])
+        for i, lane in enumerate(chosen.tolist()):
+            start = int(sampler.next_start[lane]) - 10
+            if not b["state"].fresh[i]:
+                assert start == last_start[lane] + 10, (step, lane)  # the lane's next window, however many steps later
+                assert torch.equal(b["state"].hidden[:, i], torch.full((5, 256), float(lane)))
+            last_start[lane] = start
+            if not sampler.mirrored[lane]:
+                assert torch.equal(b["joints_world_m"][i], truth[start : start + 10])
+        # Mark each lane's carried state with its own number, to find it again when it is drawn.
+        marks = torch.tensor(chosen, dtype=torch.float32)
+        sampler.carry(CarriedState(marks[None, :, None].expand(5, 4, 256), marks[:, None, None].expand(4, 2, 128), b["state"].fresh))
+    assert len(last_start) > 4  # more lanes than one batch's took part
