@@ -10,6 +10,9 @@
 # baseline stays avatarposer-v14. Selected on streamed validation only (its windowed validation
 # loss, on fresh windows, is not comparable). NEMO_TRAIN_THREADS threads (default 1).
 # Resumable: re-run to continue (a checkpoint every 40 steps, the lanes' state in it).
+# Result: streamed validation got worse from step 80 on (MC 1.920 -> 2.383 -> 2.329 cm at steps
+# 80 / 120), so it was stopped after step 121; the model card ("The v17 run") says why, and v18.sh
+# draws the lanes from a pool.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source weights/training/common.sh
