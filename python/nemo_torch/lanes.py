@@ -148,7 +148,8 @@ class LaneSampler:
 
     def load_state_dict(self, s: dict):
         self.rng.bit_generator.state = s["rng"]
-        self.chosen = s["chosen"].copy()
+        # Checkpoints from before pools (v17's) hold no draw: their lanes were the batch's rows.
+        self.chosen = s["chosen"].copy() if "chosen" in s else np.arange(self.lanes)
         self.next_start, self.clip_end, self.mirrored = s["next_start"].copy(), s["clip_end"].copy(), s["mirrored"].copy()
         self.seen_last, self.fresh = s["seen_last"].clone(), s["fresh"].clone()
         self.hidden, self.pending = s["hidden"].clone(), s["pending"].clone()

@@ -10,9 +10,10 @@
 # baseline stays avatarposer-v14. Selected on streamed validation only (its windowed validation
 # loss, on fresh windows, is not comparable). NEMO_TRAIN_THREADS threads (default 1).
 # Resumable: re-run to continue (a checkpoint every 40 steps, the lanes' state in it).
-# Result: streamed validation got worse from step 80 on (MC 1.920 -> 2.383 -> 2.329 cm at steps
-# 80 / 120), so it was stopped after step 121; the model card ("The v17 run") says why, and v18.sh
-# draws the lanes from a pool.
+# Paused after step 121 (its step-120 checkpoint kept), on the wrong premise that its streamed
+# validation at steps 80 and 120 was worse than a warm restart's usual; v16's replay to step 120
+# shows the same rise (model card, "The v17 run"). Re-run to resume; v18.sh draws its lanes from
+# a pool.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source weights/training/common.sh
