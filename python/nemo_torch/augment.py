@@ -71,6 +71,11 @@ def random_visibility(rng: np.random.Generator, frames: int) -> np.ndarray:
     return seen
 
 
+def mc_hands(mc: torch.Tensor) -> torch.Tensor:
+    """A window's MC features [B, T, 5, 18] -> each hand's [B, T, 2, 2, 18], world then head space."""
+    return torch.stack([torch.stack([mc[:, :, 1], mc[:, :, 3]], 2), torch.stack([mc[:, :, 2], mc[:, :, 4]], 2)], 2)
+
+
 def drop_hands(batch: dict, mc_hands: torch.Tensor, rng: np.random.Generator, dropout: float) -> dict:
     """New visibility patterns for hands of HT windows (the first `n_ht`), see the module doc.
 
@@ -108,9 +113,7 @@ class Augment:
     def apply(self, batch: dict, rng: np.random.Generator) -> dict:
         # Drop-outs first (they read the unmirrored MC features), then mirror the whole window.
         if self.hand_dropout > 0:
-            mc = batch["mc_features"]
-            mc_hands = torch.stack([torch.stack([mc[:, :, 1], mc[:, :, 3]], 2), torch.stack([mc[:, :, 2], mc[:, :, 4]], 2)], 2)
-            batch = drop_hands(batch, mc_hands, rng, self.hand_dropout)
+            batch = drop_hands(batch, mc_hands(batch["mc_features"]), rng, self.hand_dropout)
         if self.mirror_probability > 0:
             which = torch.from_numpy(rng.random(batch["features"].shape[0]) < self.mirror_probability)
             batch = mirror(batch, which)

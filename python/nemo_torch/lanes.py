@@ -28,7 +28,7 @@ prepare` writes a hand that reappears (`continue_visibility`).
 import numpy as np
 import torch
 
-from .augment import IDENTITY_6D, drop_hands, mirror
+from .augment import IDENTITY_6D, drop_hands, mc_hands, mirror
 from .data import Prepared, window_targets
 from .model import EMBED, HIDDEN, INPUTS, CarriedState
 
@@ -123,9 +123,7 @@ class LaneSampler:
         observed = torch.where(ht[:, None, None], self.t["visible_ht"][idx].bool(), torch.ones(lanes, self.length, 2, dtype=torch.bool))
         out = window_targets(self.t, idx, features, observed, self.n_ht)
         if self.hand_dropout > 0:
-            mc = out["mc_features"]
-            mc_hands = torch.stack([torch.stack([mc[:, :, 1], mc[:, :, 3]], 2), torch.stack([mc[:, :, 2], mc[:, :, 4]], 2)], 2)
-            out = drop_hands(out, mc_hands, self.rng, self.hand_dropout)
+            out = drop_hands(out, mc_hands(out["mc_features"]), self.rng, self.hand_dropout)
         ct = torch.from_numpy(c)
         out = continue_visibility(out, self.seen_last[ct], ~self.fresh[ct])
         self.seen_last[ct] = out["observed"][:, -1]
