@@ -65,22 +65,37 @@ class WindowSampler:
                 starts.append(np.arange(s.start, s.stop - length + 1))
         self.starts = np.concatenate(starts)
         self.rng = np.random.default_rng(seed)
-        t = data.tensors
-        self.t = {k: torch.from_numpy(np.ascontiguousarray(t[k])) for k in
-                  ["features_mc", "features_ht", "visible_ht", "local_rot6d", "target_root_rot6d", "target_root_m", "joints_world_m", "heading_yaw_rad", "heading_origin_m"]}
+        self.t = window_tensors(data)
 
     def batch(self, batch: int, ht_fraction: float = 0.5, augment: "Augment | None" = None) -> dict:
         start = self.rng.choice(self.starts, size=batch)
         idx = torch.from_numpy(start[:, None] + np.arange(self.length)[None, :])
         n_ht = int(round(batch * ht_fraction))
-        ht = torch.zeros(batch, dtype=torch.bool)
-        ht[:n_ht] = True
-        features = torch.where(ht[:, None, None, None], self.t["features_ht"][idx], self.t["features_mc"][idx])
-        observed = torch.where(ht[:, None, None], self.t["visible_ht"][idx].bool(), torch.ones(batch, self.length, 2, dtype=torch.bool))
-        out = window_targets(self.t, idx, features, observed, n_ht)
+        out = window_targets(self.t, idx, *scenario_inputs(self.t, idx, n_ht), n_ht)
         if augment is not None:
             out = augment.apply(out, self.rng)
         return out
+
+
+# The prepared tensors a training window reads (`nemo prepare` writes them).
+WINDOW_KEYS = ("features_mc", "features_ht", "visible_ht", "local_rot6d", "target_root_rot6d", "target_root_m",
+               "joints_world_m", "heading_yaw_rad", "heading_origin_m")
+
+
+def window_tensors(data: "Prepared") -> dict:
+    """`WINDOW_KEYS` of a prepared set as torch tensors, shared by both samplers."""
+    return {k: torch.from_numpy(np.ascontiguousarray(data.tensors[k])) for k in WINDOW_KEYS}
+
+
+def scenario_inputs(t: dict, idx: torch.Tensor, n_ht: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The network's features and hand observations for windows `idx` [B, T]: the first `n_ht`
+    under HT (the field-of-view simulation's), the rest under MC (both hands always tracked)."""
+    batch, length = idx.shape
+    ht = torch.zeros(batch, dtype=torch.bool)
+    ht[:n_ht] = True
+    features = torch.where(ht[:, None, None, None], t["features_ht"][idx], t["features_mc"][idx])
+    observed = torch.where(ht[:, None, None], t["visible_ht"][idx].bool(), torch.ones(batch, length, 2, dtype=torch.bool))
+    return features, observed
 
 
 def window_targets(t: dict, idx: torch.Tensor, features: torch.Tensor, observed: torch.Tensor, n_ht: int) -> dict:

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from .augment import IDENTITY_6D, drop_hands, mc_hands, mirror
-from .data import Prepared, window_targets
+from .data import Prepared, scenario_inputs, window_targets, window_tensors
 from .model import EMBED, HIDDEN, INPUTS, CarriedState
 
 
@@ -78,9 +78,7 @@ class LaneSampler:
         spans = [data.clip_slice(c) for c in clips]
         self.spans = np.array([(s.start, s.stop) for s in spans if s.stop - s.start >= length], dtype=np.int64)
         self.rng = np.random.default_rng(seed)
-        t = data.tensors
-        self.t = {k: torch.from_numpy(np.ascontiguousarray(t[k])) for k in
-                  ["features_mc", "features_ht", "visible_ht", "local_rot6d", "target_root_rot6d", "target_root_m", "joints_world_m", "heading_yaw_rad", "heading_origin_m"]}
+        self.t = window_tensors(data)
         # Per lane: the frame its next window starts at, the end of its clip, whether it is
         # mirrored, whether each hand was tracked at its last frame (before mirroring), and
         # whether its next window starts a stream.
@@ -117,11 +115,7 @@ class LaneSampler:
             if self.next_start[lane] + self.length > self.clip_end[lane]:
                 self._start_clip(lane)
         idx = torch.from_numpy(self.next_start[c, None] + np.arange(self.length)[None, :])
-        ht = torch.zeros(lanes, dtype=torch.bool)
-        ht[: self.n_ht] = True
-        features = torch.where(ht[:, None, None, None], self.t["features_ht"][idx], self.t["features_mc"][idx])
-        observed = torch.where(ht[:, None, None], self.t["visible_ht"][idx].bool(), torch.ones(lanes, self.length, 2, dtype=torch.bool))
-        out = window_targets(self.t, idx, features, observed, self.n_ht)
+        out = window_targets(self.t, idx, *scenario_inputs(self.t, idx, self.n_ht), self.n_ht)
         if self.hand_dropout > 0:
             out = drop_hands(out, mc_hands(out["mc_features"]), self.rng, self.hand_dropout)
         ct = torch.from_numpy(c)

@@ -218,7 +218,9 @@ def main(argv=None):
     n_params = sum(p.numel() for p in model.parameters())
     print(f"{args.model}: {n_params} parameters; {len(train_clips)} train clips, {len(val_clips)} validation clips; bf16={bf16}")
 
-    augment = Augment(args.mirror, args.hand_dropout) if (args.mirror > 0 or args.hand_dropout > 0) else None
+    # Carried lanes augment their own windows (lanes.py): mirrored for a whole clip.
+    wants_augment = not args.carry_state and (args.mirror > 0 or args.hand_dropout > 0)
+    augment = Augment(args.mirror, args.hand_dropout) if wants_augment else None
     bar = tqdm(total=args.steps, initial=step, desc=args.model, dynamic_ncols=True)
     model.train()
     while step < args.steps:
