@@ -342,8 +342,8 @@ fn bf16_weights_stay_close_to_f32_over_1200_frames() {
     // bf16 keeps 8 significant bits (relative rounding 2^-9 per weight): outputs move by
     // well under a percent of their range. With the embeddings rounded too (before
     // `to_bf16` kept them f32) nemo-v12 drifted 0.032 (rot6d) and 0.029 (forecast), which
-    // these bounds catch; kept f32, v12 drifts 0.006 / 0.006, nemo-v14 0.007 / 0.010 and
-    // nemo-v16 0.007 / 0.006.
+    // these bounds catch; kept f32, v12 drifts 0.006 / 0.006, nemo-v14 0.007 / 0.010,
+    // nemo-v16 0.007 / 0.006 and nemo-v18 0.004 / 0.005.
     assert!(
         rot < 0.02 && root < 0.005 && forecast < 0.02,
         "bf16 drifts from f32: rot6d {rot}, root {root}, forecast {forecast}"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# nemo-v18 experiment (issue 21 item 4): v17's carried state (v16's recipe from the shipped v12
+# nemo-v18 (shipped 2026-12-24, issue 21 item 4; model card "nemo-v18, shipped"): v17's carried state (v16's recipe from the shipped v12
 # weights, seed 16, rotation weight 1, --carry-state) with its lanes drawn from a pool eight
 # times the batch (--carry-pool 8, python/nemo_torch/lanes.py). v17 gives every batch row a lane
 # of its own, so consecutive batches hold the same clips and Adam's momentum sees a fifth as many
